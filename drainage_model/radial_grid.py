@@ -1,0 +1,89 @@
+"""Radial grid and the finite-volume geometry of the axisymmetric film.
+
+Nodes ``r_0 = 0 < r_1 < ... < r_N = r_max``; the pressure is an unknown at nodes ``0..N-1``
+and ``p(r_max) = 0`` (the paper's outer condition, "the pressure past r < 0.1R is set at 0").
+Node ``i`` owns the control volume ``[f_{i-1/2}, f_{i+1/2}]`` with faces at the midpoints
+(``f_{-1/2} = 0``) and weight ``A_i = (f_{i+1/2}^2 - f_{i-1/2}^2)/2`` (area per radian), so that
+the conservative form of eq. 1-2 reads ``A_i dh_i/dt = [r m(h) dp/dr]_{i-1/2}^{i+1/2}``.
+
+The spacing follows a smooth sinh map (NUMERICS.md §2.2 item 6): nearly uniform over the
+contact/dimple region ``r < r_fine`` and stretched geometrically out to ``r_max``; a smooth map
+keeps the finite-volume scheme second order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+
+@dataclass(frozen=True, eq=False)
+class RadialGrid:
+    """Nodes, faces, control volumes and force weights of a radial grid (SI, metres)."""
+
+    r: np.ndarray
+    faces: np.ndarray = field(init=False)
+    volumes: np.ndarray = field(init=False)
+    force_weights: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        r = np.asarray(self.r, dtype=float)
+        if r.ndim != 1 or r.size < 3 or r[0] != 0.0 or np.any(np.diff(r) <= 0):
+            raise ValueError("radial grid must be strictly increasing, start at 0, >= 3 nodes")
+        faces = 0.5 * (r[:-1] + r[1:])
+        f_lo = np.concatenate(([0.0], faces[:-1]))
+        volumes = 0.5 * (faces**2 - f_lo**2)
+        # F = 2 pi int_0^rmax r p dr as the control-volume sum 2 pi sum A_i p_i: the quadrature
+        # consistent with the finite-volume Reynolds operator (its error on the rigid drainage
+        # force was 4x smaller than that of the piecewise-linear (hat) rule; both O(dr^2)).
+        w = volumes.copy()
+        w[-1] = 0.0  # p(r_max) = 0
+        object.__setattr__(self, "r", r)
+        object.__setattr__(self, "faces", faces)
+        object.__setattr__(self, "volumes", volumes)
+        object.__setattr__(self, "force_weights", 2.0 * np.pi * w)
+
+    @property
+    def n_nodes(self) -> int:
+        return self.r.size
+
+    @property
+    def outer_radius(self) -> float:
+        return float(self.r[-1])
+
+    @property
+    def face_conductance_geometry(self) -> np.ndarray:
+        """``f_{i+1/2} / (r_{i+1} - r_i)``: the geometric factor of each face flux."""
+        return self.faces / np.diff(self.r)
+
+
+def stretched_grid(outer_radius: float, n_panels: int, fine_radius: float,
+                   fine_fraction: float = 0.6) -> RadialGrid:
+    """Grid ``r(s) = r_max sinh(lam s)/sinh(lam)``, ``s = k/n_panels``, with ``lam`` chosen so
+    that a fraction ``fine_fraction`` of the panels lies inside ``fine_radius``.
+
+    When ``fine_radius/outer_radius >= fine_fraction`` the grid is uniform.
+    """
+    if n_panels < 2:
+        raise ValueError("n_panels must be >= 2")
+    ratio = fine_radius / outer_radius
+    s = np.arange(n_panels + 1) / n_panels
+    if ratio >= fine_fraction:
+        r = outer_radius * s
+    else:
+        # sinh(lam*phi)/sinh(lam) decreases from phi (lam -> 0) towards 0: one root in lam.
+        def g(lam: float) -> float:
+            return np.sinh(lam * fine_fraction) / np.sinh(lam) - ratio
+
+        lam = brentq(g, 1e-9, 700.0 / max(1.0, 1.0 / fine_fraction), xtol=1e-14)
+        r = outer_radius * np.sinh(lam * s) / np.sinh(lam)
+    r[0] = 0.0
+    r[-1] = outer_radius
+    return RadialGrid(r)
+
+
+def uniform_grid(outer_radius: float, n_panels: int) -> RadialGrid:
+    """The paper's grid: evenly spaced nodes on ``[0, r_max]``."""
+    return RadialGrid(outer_radius * np.arange(n_panels + 1) / n_panels)
