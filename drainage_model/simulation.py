@@ -19,11 +19,6 @@ import numpy as np
 from .morphology import classify_profile
 from .stepper import ContactEvent, DrainageSolver
 
-TIMESERIES_COLUMNS = ("time", "central_gap", "hydrodynamic_force", "separation",
-                      "spring_deflection", "motor_position", "minimum_gap",
-                      "minimum_gap_radius")
-
-
 @dataclass(frozen=True)
 class Profile:
     """Radial profiles at one time (SI): gap h, pressure p, deformation w; and their shape."""

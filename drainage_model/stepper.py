@@ -82,15 +82,9 @@ def default_grid(scenario) -> RadialGrid:
     """Stretched grid: ~60 % of the panels within 2.5 sqrt(R h0) (the contact/dimple zone)."""
     R = scenario.geometry.sphere_radius
     h0 = scenario.apparatus.initial_gap
-    r_max = outer_radius(scenario)
+    r_max = scenario.outer_radius
     fine = 2.5 * math.sqrt(R * h0)
     return stretched_grid(r_max, scenario.numerics.radial_nodes - 1, min(fine, r_max))
-
-
-def outer_radius(scenario) -> float:
-    """``r_max``: the paper's 0.1 R unless ``numerics.outer_radius`` is given."""
-    r_out = scenario.numerics.outer_radius
-    return 0.1 * scenario.geometry.sphere_radius if r_out is None else float(r_out)
 
 
 def elastic_matrix_for(scenario, grid: RadialGrid) -> np.ndarray:
@@ -439,9 +433,11 @@ class DrainageSolver:
         i = int(np.argmin(self.gap(t_c, p_c)))
         self.contact = ContactEvent(time=t_c, radius=float(self.grid.r[i]))
         if self.on_contact == "stop":
+            last = self._last
             self.t = t_c
             self._D[0] = p_c
             self._restart()
+            self._last = last  # outputs up to t_c still come from the last step's polynomial
             self.terminated = True
             return True
         return False
