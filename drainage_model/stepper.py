@@ -87,17 +87,40 @@ def default_grid(scenario) -> RadialGrid:
     return stretched_grid(r_max, scenario.numerics.radial_nodes - 1, min(fine, r_max))
 
 
+#: The two-term thin-layer operator replaces the full X kernel only for coatings this thin
+#: compared with the hydrodynamic radius sqrt(R h0): its relative error is ~ (c5/c3) T^2.
+THIN_LAYER_MAX_T = 0.1
+
+
+def elastic_operator_kind(scenario, grid: RadialGrid) -> str:
+    """Which elastic operator serves the scenario: "rigid", "half_space", "layered" (full
+    X kernel) or "thin_layer" (two-term operator, VERIFICATION.md §3.4, when the full kernel's
+    xi quadrature would exceed its cost bound and T = delta/sqrt(R h0) <= 0.1)."""
+    from .elastic_matrix import DEFAULT_MAX_XI_POINTS, xi_point_count
+
+    c = scenario.coating
+    if c.model != "layered":
+        return c.model
+    if xi_point_count(grid.outer_radius, c.thickness) <= DEFAULT_MAX_XI_POINTS:
+        return "layered"
+    T = c.thickness / math.sqrt(scenario.geometry.sphere_radius * scenario.apparatus.initial_gap)
+    return "thin_layer" if T <= THIN_LAYER_MAX_T else "layered"
+
+
 def elastic_matrix_for(scenario, grid: RadialGrid) -> np.ndarray:
     """Dense influence matrix ``w = K p`` on the grid nodes (zeros for a rigid wall)."""
-    c = scenario.coating
-    n = grid.n_nodes
-    if c.model == "rigid":
-        return np.zeros((n, n))
-    from .elastic_matrix import build_influence_matrix
+    from .elastic_matrix import build_influence_matrix, thin_layer_operator
 
-    return build_influence_matrix(grid.r, model=c.model, youngs_modulus=c.youngs_modulus,
+    c = scenario.coating
+    kind = elastic_operator_kind(scenario, grid)
+    if kind == "rigid":
+        return np.zeros((grid.n_nodes, grid.n_nodes))
+    if kind == "thin_layer":
+        return thin_layer_operator(grid.r, youngs_modulus=c.youngs_modulus,
+                                   poisson_ratio=c.poisson_ratio, thickness=c.thickness)
+    return build_influence_matrix(grid.r, model=kind, youngs_modulus=c.youngs_modulus,
                                   poisson_ratio=c.poisson_ratio,
-                                  thickness=c.thickness if c.model == "layered" else None)
+                                  thickness=c.thickness if kind == "layered" else None)
 
 
 class DrainageSolver:

@@ -8,7 +8,9 @@ At prescribed constant approach speed (k = inf), ``F/F_rigid = 1 - c kappa D^{-n
 * thin incompressible bonded layer (nu = 1/2): ``(32/35) eta delta^3 V/(G D^4)``.
 
 F_rigid is the rigid run on the same grid and outer radius, so that discretisation errors of the
-rigid force cancel in the ratio. The outer radius is large (r_max = 120 sqrt(R h)), since O(kappa)
+rigid force cancel in the ratio. Each coefficient is extrapolated to zero compliance from runs at
+compliance kappa and 2 kappa (c = 2 c(kappa) - c(2 kappa), removing the O(kappa^2) term, as in
+VERIFICATION.md §3.2). The outer radius is large (r_max = 120 sqrt(R h)), since O(kappa)
 corrections are sensitive to truncation (NUMERICS.md §2.3). Each constant is asserted within 1 %.
 """
 
@@ -50,6 +52,12 @@ def run_force(model, *, E, nu=0.5, thickness=None, D_hat=(4.0, 2.0), nodes=300, 
     return out
 
 
+def extrapolated(coefficient, run):
+    """``2 c(kappa) - c(2 kappa)`` per D: ``run(E)`` returns forces; E/2 doubles kappa."""
+    return [2 * a - b for a, b in zip(coefficient(run(1.0)), coefficient(run(0.5)),
+                                      strict=True)]
+
+
 def kappa_of(E, nu):
     return ETA * V * R**1.5 / (E / (1 - nu**2) * H_REF**2.5)
 
@@ -63,31 +71,45 @@ def test_half_space_constant_8_894(rigid_force):
     E, nu = 1e9, 0.5
     # kappa = 8.4e-4, eps = kappa D^-5/2 <= 2e-4: second order (~2e2 eps^2) is <= 0.5 % of
     # the first-order correction
-    kappa = kappa_of(E, nu)
-    F = run_force("half_space", E=E, nu=nu)
-    for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True):
-        c = (1 - f / f0) * d**2.5 / kappa
-        assert c == pytest.approx(1305 * math.sqrt(2) * math.pi**2 / 2048, rel=0.01), (d, c)
+    def coefficient(runs):
+        scale, F = runs
+        kappa = kappa_of(E * scale, nu)
+        return [(1 - f / f0) * d**2.5 / kappa
+                for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True)]
+
+    cs = extrapolated(coefficient,
+                      lambda sc: (sc, run_force("half_space", E=E * sc, nu=nu)))
+    for c in cs:
+        assert c == pytest.approx(1305 * math.sqrt(2) * math.pi**2 / 2048, rel=0.01), cs
 
 
 def test_winkler_constant_12_5(rigid_force):
     # nu = 0.3, delta = 0.02 sqrt(R h): the nabla^2 term is (c3/c1) T^2 ~ 3e-5 of the Winkler one
     E, nu = 5e5, 0.3  # correction 0.12 % (D = 4) and 1 % (D = 2)
     delta = 0.02 * L_REF
-    M = E * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
-    F = run_force("layered", E=E, nu=nu, thickness=delta)
-    for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True):
-        D = d * H_REF
-        c = (1 - f / f0) * M * D**3 / (ETA * R * delta * V)
-        assert c == pytest.approx(12 / 5, rel=0.01), (d, c)
+    def coefficient(runs):
+        scale, F = runs
+        M = scale * E * (1 - nu) / ((1 + nu) * (1 - 2 * nu))
+        return [(1 - f / f0) * M * (d * H_REF) ** 3 / (ETA * R * delta * V)
+                for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True)]
+
+    cs = extrapolated(coefficient, lambda sc: (sc, run_force("layered", E=E * sc, nu=nu,
+                                                              thickness=delta)))
+    for c in cs:
+        assert c == pytest.approx(12 / 5, rel=0.01), cs
 
 
 def test_thin_incompressible_constant_32_35(rigid_force):
-    E, nu = 2e4, 0.5  # correction 0.06 % (D = 4) and 0.9 % (D = 2)
-    G = E / (2 * (1 + nu))
+    E, nu = 1.6e5, 0.5  # correction 0.007 % (D = 4) and 0.11 % (D = 2): O(kappa^2) is large here
     delta = 0.1 * L_REF
-    F = run_force("layered", E=E, nu=nu, thickness=delta)
-    for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True):
-        D = d * H_REF
-        c = (1 - f / f0) * G * D**4 / (ETA * delta**3 * V)
-        assert c == pytest.approx(32 / 35, rel=0.01), (d, c)
+
+    def coefficient(runs):
+        scale, F = runs
+        G = scale * E / (2 * (1 + nu))
+        return [(1 - f / f0) * G * (d * H_REF) ** 4 / (ETA * delta**3 * V)
+                for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True)]
+
+    cs = extrapolated(coefficient, lambda sc: (sc, run_force("layered", E=E * sc, nu=nu,
+                                                              thickness=delta)))
+    for c in cs:
+        assert c == pytest.approx(32 / 35, rel=0.01), cs

@@ -100,7 +100,7 @@ def test_fluid_volume_is_conserved(model):
     s = scenario(model, rtol=1e-9)
     s = dc.replace(s, numerics=dc.replace(s.numerics, atol=1e-15))
     sol = DrainageSolver(s)
-    t = np.linspace(0.0, 50.0, 2401)
+    t = 50.0 * np.linspace(0.0, 1.0, 2401) ** 3  # clustered at the fast start transient
     ts, P = sol.integrate(50.0, t[1:])
     P = np.vstack([np.zeros(sol.n), P])
     vol = np.array([sol.film_volume(tt, p) for tt, p in zip(t, P, strict=True)])
@@ -108,6 +108,7 @@ def test_fluid_volume_is_conserved(model):
     change = vol[-1] - vol[0]
     inflow = simpson(q, x=t)
     # relative to the volume swept by the approach, pi r_max^2 * (motor travel): the
-    # discrete scheme conserves exactly; what remains is time quadrature / interpolation
+    # finite-volume scheme conserves exactly, what remains is the time error (rtol 1e-9:
+    # measured 1.3e-8 half-space, 6e-9 layered; 1.1e-6 at the default atol 1e-12)
     swept = np.pi * sol.grid.outer_radius**2 * 62e-9 * 50.0
-    assert abs(change - inflow) / swept < 1e-6
+    assert abs(change - inflow) / swept < 1e-7

@@ -1,0 +1,166 @@
+"""Quantities with units: parse user input to SI floats, print SI floats in user units.
+
+Scenario files give quantities as strings such as ``"54 um"``, ``"1.05 MPa"``, ``"0.2 Pa*s"``,
+``"62 nm/s"``, ``"165.3 N/m"``, ``"50 s"``; a bare number is taken as SI. Parsing uses
+`pint <https://pint.readthedocs.io>`_; the unit registry is created on first use (it takes about
+half a second) and cached, so importing this module is cheap and no registry exists at import.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import numbers
+from typing import Any
+
+from .errors import ParameterError
+
+__all__ = ["DIMENSIONS", "EXAMPLES", "to_si", "format_quantity"]
+
+#: Physical dimension name -> SI unit expression.
+DIMENSIONS: dict[str, str] = {
+    "length": "m",
+    "pressure": "Pa",
+    "viscosity": "Pa*s",
+    "velocity": "m/s",
+    "stiffness": "N/m",
+    "time": "s",
+    "force": "N",
+    "dimensionless": "",
+}
+
+#: An example quantity string per dimension (used in error messages and docs).
+EXAMPLES: dict[str, str] = {
+    "length": "'54 um'",
+    "pressure": "'1.05 MPa'",
+    "viscosity": "'0.2 Pa*s'",
+    "velocity": "'62 nm/s'",
+    "stiffness": "'165.3 N/m'",
+    "time": "'50 s'",
+    "force": "'1 mN'",
+    "dimensionless": "0.5",
+}
+
+# SI factor of the units the CLI prints, so that printing never needs pint.
+_FACTORS: dict[str, float] = {
+    "m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "nm": 1e-9,
+    "N": 1.0, "mN": 1e-3, "uN": 1e-6, "µN": 1e-6, "nN": 1e-9,
+    "Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "Pa*s": 1.0, "mPa*s": 1e-3,
+    "s": 1.0, "ms": 1e-3, "min": 60.0,
+    "m/s": 1.0, "um/s": 1e-6, "µm/s": 1e-6, "nm/s": 1e-9, "N/m": 1.0,
+}
+
+_INFINITIES = {"inf": math.inf, "+inf": math.inf, "infinity": math.inf, "+infinity": math.inf,
+               "-inf": -math.inf, "-infinity": -math.inf}
+
+
+@functools.lru_cache(maxsize=1)
+def _registry():
+    import pint
+
+    return pint.UnitRegistry()
+
+
+def _si_unit(dimension: str) -> tuple[str, str]:
+    """(dimension label, SI unit expression) for a dimension name or a unit expression."""
+    if dimension in DIMENSIONS:
+        return dimension, DIMENSIONS[dimension]
+    return dimension, dimension
+
+
+def to_si(value: Any, dimension: str, name: str) -> float:
+    """Convert ``value`` to an SI float.
+
+    ``value`` is a number (taken as SI) or a string: a quantity with units (``"54 um"``), a bare
+    number (SI), or ``"inf"``. ``dimension`` is a key of :data:`DIMENSIONS` (``"length"``,
+    ``"pressure"``, ``"viscosity"``, ``"velocity"``, ``"stiffness"``, ``"time"``, ``"force"``,
+    ``"dimensionless"``) or an SI unit expression (``"m"``). ``name`` is the dotted parameter
+    name used in errors.
+
+    Values converted from another unit are rounded to 15 significant digits, so that
+    ``"19.1 mm"`` gives exactly ``0.0191`` (not ``0.019100000000000002``).
+
+    Raises :class:`ParameterError` for an unparsable string, a wrong physical dimension (e.g.
+    ``"54 Pa"`` for a length) or a value that is neither number nor string. Range checks are
+    not done here (the parameter dataclasses do them).
+    """
+    label, si = _si_unit(dimension)
+    if label == "dimensionless":
+        expected = "plain numbers"
+        wanted = "a dimensionless number"
+    else:
+        example = EXAMPLES.get(label, repr(f"1 {si}"))
+        expected = f"{label} quantities such as {example}, or numbers in {si}"
+        wanted = f"a {label}"
+    if isinstance(value, bool) or not isinstance(value, (numbers.Real, str)):
+        raise ParameterError(name, value, expected, valid_label="values",
+                             requirement="must be a number or a quantity string")
+    if isinstance(value, numbers.Real):
+        return float(value)
+    text = value.strip()
+    if text.lower() in _INFINITIES:
+        return _INFINITIES[text.lower()]
+    try:
+        return float(text)
+    except ValueError:
+        pass
+    ureg = _registry()
+    try:
+        quantity = ureg.Quantity(text)
+    except Exception as exc:  # pint raises many types (undefined unit, syntax, ...)
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise ParameterError(name, value, expected, valid_label="values",
+                             requirement=f"cannot be parsed as a quantity ({reason})") from None
+    if not isinstance(quantity, ureg.Quantity):  # e.g. a plain number from an expression
+        return float(quantity)
+    target = ureg.Quantity(1.0, si) if si else ureg.Quantity(1.0)
+    if quantity.dimensionality != target.dimensionality:
+        got = _dimension_text(quantity.dimensionality)
+        want = f" {_dimension_text(target.dimensionality)}, SI unit {si}" if si else ""
+        raise ParameterError(
+            name, value, expected, valid_label="values",
+            requirement=f"has dimension {got}, expected {wanted}{want}",
+        )
+    magnitude = float(quantity.to(target.units).magnitude)
+    if quantity.units != target.units and math.isfinite(magnitude):
+        magnitude = float(f"{magnitude:.15g}")
+    return magnitude
+
+
+def _dimension_text(dimensionality: Any) -> str:
+    text = str(dimensionality)
+    return "[dimensionless]" if text in ("", "dimensionless") else text
+
+
+def _unit_factor(unit: str) -> float:
+    if unit in _FACTORS:
+        return _FACTORS[unit]
+    ureg = _registry()
+    return float(ureg.Quantity(1.0, unit).to_base_units().magnitude)
+
+
+def _display_unit(unit: str) -> str:
+    if unit.startswith("u") and len(unit) > 1 and unit[1] in "mNsP":
+        return "µ" + unit[1:]
+    return unit
+
+
+def format_quantity(value_si: float | None, unit: str, digits: int = 4) -> str:
+    """Format an SI value in ``unit`` with ``digits`` significant digits, e.g.
+    ``format_quantity(1.2345e-7, "nm") == "123.5 nm"``, ``format_quantity(2e-6, "um") ==
+    "2.000 µm"``. ``None`` gives ``"none"``; ``inf`` gives ``"inf <unit>"``."""
+    shown = _display_unit(unit)
+    if value_si is None:
+        return "none"
+    x = float(value_si)
+    if math.isnan(x) or math.isinf(x):
+        return f"{x} {shown}".strip()
+    mag = x / _unit_factor(unit)
+    if mag == 0.0:
+        text = f"{0.0:.{max(digits - 1, 0)}f}"
+    elif 1e-3 <= abs(mag) < 1e6:
+        decimals = max(0, digits - 1 - int(math.floor(math.log10(abs(mag)))))
+        text = f"{mag:.{decimals}f}"
+    else:
+        text = f"{mag:.{max(digits - 1, 0)}e}"
+    return f"{text} {shown}".strip()
