@@ -154,7 +154,8 @@ def layered_kernel(x: ArrayLike, poisson_ratio: float) -> np.ndarray:
     s = xa < X_SERIES_SWITCH
     out[s] = _series(xa[s], nu)
     d = ~s
-    out[d] = _direct(xa[d], nu)
+    with np.errstate(under="ignore"):  # e^{-2x} -> 0 for large x is intended
+        out[d] = _direct(xa[d], nu)
     return out[()] if out.ndim == 0 else out
 
 
@@ -171,9 +172,10 @@ def layered_kernel_minus_one(x: ArrayLike, poisson_ratio: float) -> np.ndarray:
     xa = _as_x(x)
     g = 3.0 - 4.0 * nu
     xc = np.minimum(xa, _X_CLIP)
-    u = np.exp(-2.0 * xc)
-    b = g * g + 1.0
-    num = 2.0 * g * u * u + (b + 4.0 * xc * (1.0 + xc)) * u
-    den = g * (1.0 + u * u) + (b + 4.0 * xc * xc) * u
-    out = -num / den
+    with np.errstate(under="ignore"):  # e^{-2x} -> 0 for large x is intended
+        u = np.exp(-2.0 * xc)
+        b = g * g + 1.0
+        num = 2.0 * g * u * u + (b + 4.0 * xc * (1.0 + xc)) * u
+        den = g * (1.0 + u * u) + (b + 4.0 * xc * xc) * u
+        out = -num / den
     return out[()] if out.ndim == 0 else out

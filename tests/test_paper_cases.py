@@ -72,19 +72,21 @@ def test_fig4a_matches_independent_reference(reference, fig4a_fine):
     err_h = np.max(np.abs(res.central_gap[sel] - h_ref))
     err_F = np.max(np.abs(res.hydrodynamic_force[sel] - F_ref)) / np.max(F_ref)
     err_hmin = np.max(np.abs(res.minimum_gap[sel] - hmin_ref))
-    # 400 nodes, second order: measured 0.0XX nm; bound = a few times the 400-node
-    # discretisation error estimated from the 200/400 difference, plus the reference's own.
+    # 400 nodes, rtol 1e-8, second order in space: measured 0.0163 nm, 0.068 nm and 6.1e-6
+    # (0.063, 0.27 nm, 2.5e-5 at 200 nodes; 0.0045, 0.017 nm, 1.5e-6 at 800: order ~1.9);
+    # bounds = 3x the measured 400-node discretisation error, well above the reference's own
+    # error (0.008 nm, 0.03 nm, 6e-6).
     assert err_h < 0.05e-9, err_h
-    assert err_hmin < 0.1e-9, err_hmin
-    assert err_F < 2e-4, err_F
+    assert err_hmin < 0.2e-9, err_hmin
+    assert err_F < 2e-5, err_F
 
 
 def test_fig4a_default_grid_error(reference):
     res = simulate(fig4a())
     h_ref, sel = on_grid(reference, res, "h_center_rich")
     err = np.max(np.abs(res.central_gap[sel] - h_ref))
-    # the default (200 nodes, rtol 1e-6) run: measured 0.XX nm
-    assert err < 0.5e-9, err
+    # the default (200 nodes, rtol 1e-6) run: measured 0.063 nm; bound 2x
+    assert err < 0.13e-9, err
 
 
 def test_fig4a_profile_at_95s(reference, fig4a_fine):
@@ -113,8 +115,8 @@ def test_fig4b_layered_forms_wimple():
 
 def test_half_space_gives_single_dimple_fig4b():
     # "The theory for half-space predicts a single dimple at the center" (Fig. 5b). In our
-    # converged model the half-space dimple appears at ~73 s (depth > 1 pm), the layered wimple
-    # at ~83 s; before that both profiles are convex.
+    # converged model the half-space dimple appears at ~71.5 s (depth > 1 pm), the layered wimple
+    # at ~82 s; before that both profiles are convex.
     res = simulate(fig4b(model="half_space", profile_times=(60.0, 90.0, 120.0)))
     assert [p.shape_class for p in res.profiles] == ["convex", "dimple", "dimple"]
     assert all(len(p.dimple_radii) == 1 for p in res.profiles[1:])
@@ -140,3 +142,31 @@ def test_rigid_and_half_space_bracket_layered():
     late = t > 20.0
     lo, mid, hi = (runs[m].central_gap[:n][late] for m in ("rigid", "layered", "half_space"))
     assert np.all(lo < mid) and np.all(mid < hi)
+
+
+def test_fig4a_grid_convergence_order(reference):
+    # against the reference (accurate to 0.008 nm): measured 0.063 / 0.0163 nm -> order 1.95
+    errs = []
+    for n in (200, 400):
+        res = simulate(fig4a(nodes=n, rtol=1e-8, profile_times=()))
+        h_ref, sel = on_grid(reference, res, "h_center_rich")
+        errs.append(np.max(np.abs(res.central_gap[sel] - h_ref)))
+    order = np.log2(errs[0] / errs[1])
+    assert 1.7 < order < 2.3, (errs, order)
+
+
+def test_time_error_is_proportional_to_rtol():
+    # Adaptive variable-order NDF: at a fixed grid the global error of h(0) relative to a
+    # rtol = 1e-11 run scales like rtol (measured 2.8e-4, 2.4e-5, 2.9e-6, 3.5e-7 relative at
+    # rtol 1e-4..1e-7: slope 0.97 per decade, error <= 3 rtol), while the steps grow slowly
+    # (71 -> 190): the effective order is high.
+    def run(rtol):
+        s = fig4b(nodes=100, profile_times=())
+        return simulate(dc.replace(s, numerics=dc.replace(s.numerics, rtol=rtol, atol=1e-16)))
+
+    ref = run(1e-11).central_gap
+    rtols = np.array([1e-4, 1e-5, 1e-6, 1e-7])
+    errs = np.array([np.max(np.abs(run(r).central_gap / ref - 1)) for r in rtols])
+    slope = np.polyfit(np.log10(rtols), np.log10(errs), 1)[0]
+    assert 0.8 < slope < 1.2, (errs, slope)
+    assert np.all(errs < 10 * rtols), errs

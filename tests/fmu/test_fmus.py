@@ -227,11 +227,13 @@ def test_coupled_constant_force_lag(fmus):
     t_{j+1}, the motor's stop the drainage FMU at t_{j+2}); the error is proportional to the
     lag, so it is first order in h.
 
-    Band for the observed order: with ``lag = (2 + theta) h``, ``theta in [0, 1)`` depending on
-    where the crossing falls in a step, the error ratio between h = 1 s and h = 0.125 s lies
-    in ``8 * [2/3, 3/2]``, i.e. an order in ``[0.80, 1.20]`` over the three halvings; the fit
-    is asserted in [0.75, 1.25]. The error per unit lag must also be nearly constant (linear
-    response to a small shift of the stop time).
+    Bands: with ``lag = (2 + theta) h``, ``theta in [0, 1)`` depending on where the crossing
+    falls in a step, the error ratio between h = 1 s and h = 0.125 s lies in
+    ``8 * (2/3, 3/2)``, i.e. an observed order in ``(0.80, 1.20)`` over the three halvings;
+    asserted (end to end and least-squares fit) in [0.75, 1.25], the margin covering the
+    solver's own error (rtol 1e-5, two orders below the smallest coupling error). Against the
+    lag itself the error must be linear (slope 1 +- 0.1): a small shift of the stop time
+    shifts the trajectory proportionally.
     """
     fine = communication_points(0.0, 120.0, min(COUPLING_STEPS))
     t_star, ref = _reference_constant_force(fine)
@@ -254,12 +256,17 @@ def test_coupled_constant_force_lag(fmus):
         print(f"constant force: h = {step} s, lag = {lag:.4f} s, max rel. error {err:.4g}, "
               f"error/lag = {err / lag:.4g} 1/s")
     order = fit_order(COUPLING_STEPS, errors)
-    per_lag = np.array(errors) / np.array(lags)
-    print(f"constant force: t* = {t_star:.6f} s, observed order {order:.3f}, "
-          f"pairwise orders {np.log2(np.array(errors[:-1]) / np.array(errors[1:]))}")
+    end_to_end = math.log(errors[0] / errors[-1]) / math.log(COUPLING_STEPS[0]
+                                                            / COUPLING_STEPS[-1])
+    vs_lag = fit_order(lags, errors)
+    print(f"constant force: t* = {t_star:.6f} s, observed order: fit {order:.3f}, "
+          f"end to end {end_to_end:.3f}, pairwise "
+          f"{np.round(np.log2(np.array(errors[:-1]) / np.array(errors[1:])), 3)}; "
+          f"error vs lag slope {vs_lag:.3f}")
     assert 0.75 <= order <= 1.25
-    assert np.ptp(per_lag) / np.mean(per_lag) < 0.25
-    assert errors[-1] < errors[0]
+    assert 0.75 <= end_to_end <= 1.25
+    assert 0.9 <= vs_lag <= 1.1
+    assert all(a > b for a, b in zip(errors, errors[1:], strict=False))
 
 
 # ------------------------------------------------------------------------- state and instances
