@@ -111,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
         # warm-up: imports, first-instance costs, caches
         run_direct(values, np.array([0.0, 1.0]))
         run_fmu(fmu, overrides, 1.0)
-        print(f"scenario: Fig. 4b {overrides or ''}, radial_nodes = {values['numerics.radial_nodes']}, "
+        extra = f" with {overrides}" if overrides else ""
+        print(f"scenario: Fig. 4b{extra}, radial_nodes = {values['numerics.radial_nodes']}, "
               f"rtol = {values['numerics.rtol']:g}, 0..{STOP_TIME:g} s, BLAS threads = 1")
         print(f"{'h [s]':>7} {'points':>7} {'steps':>7} {'nfev':>7} "
               f"{'direct [s]':>11} {'FMU [s]':>9} {'ratio':>7} {'per point [us]':>15}")

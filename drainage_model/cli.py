@@ -202,6 +202,17 @@ def cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_build_fmus(args: argparse.Namespace) -> int:
+    """``drainage build-fmus``: build the three FMI 2.0 co-simulation FMUs with pythonfmu."""
+    from .fmu_build import build_fmus
+
+    paths = build_fmus(args.output)
+    if not args.quiet:
+        for path in paths:
+            print(f"wrote {path}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with one subparser per command."""
     try:
@@ -235,6 +246,15 @@ def build_parser() -> argparse.ArgumentParser:
                                       "groups.")
     show.add_argument("scenario", nargs="?", metavar="SCENARIO.toml")
     show.set_defaults(func=cmd_show)
+
+    fmus = sub.add_parser("build-fmus", help="build the FMI 2.0 co-simulation FMUs",
+                          description="Build SoftContactDrainage.fmu, DriveMotor.fmu and "
+                                      "CantileverSpring.fmu (pythonfmu, state handling on) "
+                                      "into DIR and validate them with fmpy.")
+    fmus.add_argument("-o", "--output", metavar="DIR", default="build/fmu",
+                      help="output folder (default: build/fmu)")
+    fmus.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    fmus.set_defaults(func=cmd_build_fmus)
     return parser
 
 

@@ -103,6 +103,7 @@ _XI_CHUNK_PANELS = 8
 _GRADE = 1.0 / 3.0  # geometric cut ratio of near elements
 _NQ_NEAR = 12  # Gauss points on graded pieces (rho >= 3.73 -> ~2e-14)
 _NQ_LOG = 24  # product-integration points on the logarithmic piece
+_PAIRS_PER_BLOCK = 200_000  # (row, element) pairs per block of the half-space build
 
 
 # ---------------------------------------------------------------------------------------------
@@ -189,24 +190,34 @@ def half_space_matrix(r: ArrayLike) -> np.ndarray:
     """
     r = _check_grid(r)
     n = r.size
-    a_e, b_e = r[:-1], r[1:]
-    L_e = b_e - a_e
-    ne = n - 1
+    L_e = np.diff(r)
     K = np.zeros((n, n))
     # row 0: K(0) = pi/2 -> w(0) = 2 int p ds
     hat = np.zeros(n)
     hat[:-1] += 0.5 * L_e
     hat[1:] += 0.5 * L_e
     K[0] = 2.0 * hat
-    if n == 1:
-        return K
-    ri = r[1:]
+    c0 = 4.0 / np.pi
+    block = max(1, _PAIRS_PER_BLOCK // (n - 1))  # bounds the memory for large n
+    for start in range(1, n, block):
+        stop = min(n, start + block)
+        IL, IR = _half_space_rows(r, r[start:stop])
+        K[start:stop, :-1] += c0 * IL
+        K[start:stop, 1:] += c0 * IR
+    return K
+
+
+def _half_space_rows(r: np.ndarray, ri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(int G phi_left, int G phi_right)`` over every element for the rows ``ri > 0``."""
+    a_e, b_e = r[:-1], r[1:]
+    L_e = b_e - a_e
+    ne = r.size - 1
     # distance of r_i from element e (r_i is never strictly inside an element)
     right_of = ri[:, None] >= b_e[None, :]  # element lies left of r_i
     d = np.where(right_of, ri[:, None] - b_e[None, :], a_e[None, :] - ri[:, None])
     ratio = d / L_e[None, :]
-    IL = np.zeros((n - 1, ne))
-    IR = np.zeros((n - 1, ne))
+    IL = np.zeros((ri.size, ne))
+    IR = np.zeros((ri.size, ne))
 
     # ---- far pairs: one Gauss-Legendre rule over the element, by tier
     for lo, hi, nq in ((0.5, 2.0, 12), (2.0, 8.0, 8), (8.0, np.inf, 6)):
@@ -290,11 +301,7 @@ def half_space_matrix(r: ArrayLike) -> np.ndarray:
             accR[sel] += np.sum(ww * (s - asel), axis=1) / Lsel
         IL[ii, ee] = accL
         IR[ii, ee] = accR
-
-    c0 = 4.0 / np.pi
-    K[1:, :-1] += c0 * IL
-    K[1:, 1:] += c0 * IR
-    return K
+    return IL, IR
 
 
 # ---------------------------------------------------------------------------------------------

@@ -153,7 +153,7 @@ def _layered_integral(T: float, nu: float, rho: float) -> float:
     # k K1(k) ~ sqrt(pi k/2) e^{-k}: nothing left beyond k = 60 (< 1e-24)
     brk = [0.0, 0.5, 2.0, 6.0, 15.0, 30.0, 60.0]
     total = 0.0
-    for lo, hi in zip(brk[:-1], brk[1:]):
+    for lo, hi in zip(brk[:-1], brk[1:], strict=True):
         val, _ = quad(f, lo, hi, epsabs=1e-15, epsrel=1e-13, limit=200)
         total += val
     return total

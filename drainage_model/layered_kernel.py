@@ -162,7 +162,8 @@ def layered_kernel(x: ArrayLike, poisson_ratio: float) -> np.ndarray:
 def layered_kernel_minus_one(x: ArrayLike, poisson_ratio: float) -> np.ndarray:
     """``X(x) - 1`` computed without cancellation (all terms of one sign):
 
-        X - 1 = -[2g e^{-4x} + (g^2 + 1 + 4x + 4x^2) e^{-2x}] / [g(1 + e^{-4x}) + (g^2+1+4x^2) e^{-2x}]
+        X - 1 = -[2g e^{-4x} + (g^2 + 1 + 4x + 4x^2) e^{-2x}]
+                / [g(1 + e^{-4x}) + (g^2 + 1 + 4x^2) e^{-2x}]
 
     ``-> -1`` for ``x -> 0`` and ``~ -(4x^2 + 4x + g^2 + 1) e^{-2x}/g`` for large ``x``; exactly 0
     once ``e^{-2x}`` underflows (``x > ~372``).  This is the integrand factor of the layer

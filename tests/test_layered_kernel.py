@@ -73,7 +73,7 @@ def _xm1_decimal(x: float, nu: float, prec: int = 400) -> Decimal:
 
 def _max_rel(values, refs) -> float:
     worst = 0.0
-    for v, ref in zip(values, refs):
+    for v, ref in zip(values, refs, strict=True):
         if ref != 0:
             worst = max(worst, abs(float((Decimal(float(v)) - ref) / ref)))
     return worst
@@ -96,7 +96,7 @@ def test_incompressible_coefficients():
     # nu = 1/2: X = 2x^3/3 - 6x^5/5 + 46x^7/21 - 1624x^9/405; exact in rationals, so the
     # float coefficients must agree to rounding (2 ulps)
     c = series_coefficients(0.5)
-    for got, want in zip(c, (0.0, 2 / 3, -6 / 5, 46 / 21, -1624 / 405)):
+    for got, want in zip(c, (0.0, 2 / 3, -6 / 5, 46 / 21, -1624 / 405), strict=True):
         assert got == pytest.approx(want, rel=5e-16, abs=0.0)
     # the paper-quoted checks of VERIFICATION.md §3.4
     c1, c3 = thin_layer_coefficients(0.3)
@@ -112,7 +112,7 @@ def test_series_coefficients_against_exact_division(nu):
     q = _exact_taylor(nu)
     assert all(q[k] == 0 for k in range(0, 13, 2))  # X is odd
     got = series_coefficients(float(nu))
-    for k, c in zip((1, 3, 5, 7, 9), got):
+    for k, c in zip((1, 3, 5, 7, 9), got, strict=True):
         # float evaluation of a degree <= 5 polynomial over (1-nu)^6: <= ~10 ulps
         assert c == pytest.approx(float(q[k]), rel=2e-15, abs=1e-17), k
 

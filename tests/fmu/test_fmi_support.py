@@ -10,6 +10,7 @@ from __future__ import annotations
 import importlib.util
 import io
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -31,7 +32,11 @@ def _load_slave(name: str):
     spec = importlib.util.spec_from_file_location(f"_inprocess_{name}",
                                                   fmu_source_dir() / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    dont_write, sys.dont_write_bytecode = sys.dont_write_bytecode, True  # keep fmu_src clean
+    try:
+        spec.loader.exec_module(module)
+    finally:
+        sys.dont_write_bytecode = dont_write
     return getattr(module, name)(instance_name="test")
 
 

@@ -1,0 +1,425 @@
+"""SUNDIALS IDA (scikit-sundae) versus our NDF/BDF stepper: the measurement behind the choice.
+
+Run:  python benchmarks/bench_ida_vs_ndf.py [--repeat 3] [--cases default rigid half_space]
+
+The issue asks to choose the time integrator *by measurement*: SUNDIALS IDA through
+scikit-sundae, or the hand-written variable-order NDF/BDF of ``drainage_model/stepper.py``.
+This script is that measurement. In one process, with every BLAS pinned to one thread
+(scipy's, numpy's *and the OpenBLAS that scikit-sundae bundles*, which is loaded only when
+``sksundae`` is imported -- so it is imported before the limit is applied), it integrates the
+same index-1 DAE
+
+    C p' = f(t, p) = A^{-1} L(h(p, t)) p + V 1,        p(0) = 0,
+
+on the same radial grid with both integrators, for the default scenario (the paper's Fig. 4b,
+0..120 s, outputs every 0.5 s), a rigid-wall variant (finite spring, so C = k^{-1} 1 W^T has
+rank one) and a half-space variant. Every run is scored against a converged run of OUR solver
+at rtol = 1e-10 (atol 1e-16 m) on the same grid, so the spatial error cancels and only the
+time-integration error remains: max |Delta h(r=0)| (nm) and max |Delta F| / max F over the
+0.5 s output times. Wall time is the minimum of ``--repeat`` runs.
+
+What each side gets (no physics is re-derived here; IDA calls the solver's own operators):
+
+* IDA: residual ``F(t, p, p') = C p' - f(t, p)`` (``DrainageSolver._rhs``), user Jacobian
+  ``dF/dp + cj dF/dp' = cj C - J`` (``DrainageSolver._jacobian``), dense direct linear solver
+  (``dense``: SUNDIALS' own LU; ``lapackdense``: LAPACK getrf from the bundled OpenBLAS), max
+  order 5, the contact event ``min h = contact_gap`` as a terminal root (our solver's
+  ``on_contact = "stop"``). Timed: IDA construction and ``solve``. Steps are counted in a
+  separate, untimed ``onestep`` run (scikit-sundae exposes nfev/njev but not IDAGetNumSteps);
+  IDA's stepping does not depend on the output times, so the count is that of the timed run.
+* Ours: ``simulate(scenario with numerics.rtol = rtol)`` on a ``DrainageSolver`` built outside
+  the timing (sharing the elastic matrix, as IDA shares the operators); timed: the whole
+  ``simulate`` call, including its output post-processing (a few ms, against us). Besides the
+  default ``numerics.atol = 1e-12 m`` we also run ``atol = 1e-16 m`` at the tight rtols: with
+  the default, the gap's absolute tolerance (1e-3 nm) and not rtol limits the error there.
+
+Tolerances. Ours controls the local error of the gap in the max norm,
+``|err h_i| <= atol_h + rtol (h_i + h_s)``. IDA controls the local error of ``p`` in the
+weighted RMS norm, weights ``1 / (rtol |p_i| + atol_i)``. Since ``err h = C_full err p`` and
+``||C_full e||_inf <= ||C_full||_inf ||e||_inf``, a pressure error of
+``(atol_h + rtol h_s) / ||C_full||_inf`` in every node moves no gap by more than the smallest
+value our error scale can take (at h -> 0). IDA therefore gets the per-component (uniform)
+
+    atol_i = (atol_h + rtol * h_s) / ||C_full||_inf          [Pa],   atol_h = numerics.atol
+
+(``--atol-scale`` multiplies it): IDA's absolute tolerance scales with rtol as ours does, and
+its relative part ``rtol |p_i|`` plays the role of our ``rtol h_i``. This mapping is
+conservative (worst-case alignment of the errors) while the RMS norm is lenient (up to sqrt(N)
+against a max norm), so equal rtol does not mean equal error: the verdict compares the methods
+at equal *achieved* error, on the work-precision fronts (log-log interpolation of the fastest
+wall time reaching a given error). IDA is also run at rtol 1e-3 and 3e-4 (``--ida-extra``)
+because its errors at equal rtol are ~20x smaller than ours, which would otherwise leave
+little overlap.
+
+Consistent initialisation. p(0) = 0 satisfies every algebraic constraint (f(0, 0) = V 1). The
+timed runs all start from the exact consistent p'(0), computed once outside the timing: for an
+invertible C, p'(0) = C^{-1} f(0, 0); for the rigid wall (C of rank one, so no *component* of p
+is algebraic -- every p_j' enters every row through W^T p' -- and ``algebraic_idx`` cannot
+describe the DAE in these coordinates) p' = C^+ f + Z z, Z spanning null(C), z from the
+differentiated constraints N^T (J p' + f_t) = 0, N spanning the left null space of C. IDA's own
+``calc_initcond='yp0'`` (nothing marked algebraic) is tried as a diagnostic, at
+``calc_init_dt`` = 0.5 s (the first output time) and 0.01 s (scikit-sundae's default), and its
+p'(0) compared with the exact one; the outcome is printed in the notes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses as dc
+import math
+import platform
+import time
+
+import numpy as np
+import scipy.linalg  # noqa: F401  (load scipy's BLAS before pinning the thread count)
+import sksundae
+import sksundae.ida  # noqa: F401  (loads scikit-sundae's bundled OpenBLAS before the pinning)
+from sksundae.ida import IDA
+from threadpoolctl import threadpool_info, threadpool_limits
+
+from drainage_model.parameters import Scenario
+from drainage_model.simulation import output_times, simulate
+from drainage_model.stepper import DrainageSolver
+
+RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+IDA_EXTRA_RTOLS = (1e-3, 3e-4)
+OURS_TIGHT_ATOL = 1e-16
+OURS_TIGHT_RTOLS = (1e-7, 1e-8)
+REF_RTOL = 1e-10
+REF_ATOL = 1e-16
+
+
+# ------------------------------------------------------------------------------ scenarios
+def with_numerics(s: Scenario, **kw) -> Scenario:
+    return dc.replace(s, numerics=dc.replace(s.numerics, **kw))
+
+
+def cases() -> dict[str, Scenario]:
+    s = Scenario.default()
+    return {
+        "default": s,
+        "rigid": dc.replace(s, coating=dc.replace(s.coating, model="rigid")),
+        "half_space": dc.replace(s, coating=dc.replace(s.coating, model="half_space")),
+    }
+
+
+def full_elastic_matrix(sol: DrainageSolver) -> np.ndarray:
+    """The (N+1) x (N+1) influence matrix of ``sol`` (its last column multiplies p_N = 0 and
+    is dropped by the solver, so zeros there are exact)."""
+    K = np.zeros((sol.n + 1, sol.n + 1))
+    K[:, :sol.n] = sol.K
+    return K
+
+
+# ------------------------------------------------------------------------------ our solver
+def run_ours(sc: Scenario, base: DrainageSolver, K: np.ndarray):
+    sol = DrainageSolver(sc, grid=base.grid, elastic_matrix=K)
+    t0 = time.perf_counter()
+    res = simulate(sc, solver=sol)
+    return time.perf_counter() - t0, res
+
+
+def series_ours(res, t_grid: np.ndarray):
+    """Central gap and force at the 0.5 s grid times reached (the contact row is dropped)."""
+    keep = np.isin(res.time, t_grid)
+    return res.time[keep], res.central_gap[keep], res.hydrodynamic_force[keep]
+
+
+# ------------------------------------------------------------------------------ IDA
+def consistent_yp0(sol: DrainageSolver, t0: float, p0: np.ndarray) -> np.ndarray:
+    """p'(t0) with C p' = f and, on the left null space N of C, N^T (J p' + f_t) = 0."""
+    C = sol.C
+    f = sol._rhs(t0, p0)
+    U, s, Vt = np.linalg.svd(C)
+    r = int(np.sum(s > s[0] * C.shape[0] * np.finfo(float).eps))
+    if r == C.shape[0]:
+        return np.linalg.solve(C, f)
+    N = U[:, r:]            # left null space: N^T C = 0 (algebraic constraints N^T f = 0)
+    Z = Vt[r:].T            # right null space: C Z = 0
+    yp_part = Vt[:r].T @ ((U[:, :r].T @ f) / s[:r])        # C^+ f
+    J = sol._jacobian(t0, p0)
+    tau = 1e-6 * (sol.h0 + sol.hs) / max(abs(sol.drive_velocity), 1e-30)
+    f_t = (sol._rhs(t0 + tau, p0) - sol._rhs(t0 - tau, p0)) / (2 * tau)
+    z = np.linalg.solve(N.T @ J @ Z, -N.T @ (f_t + J @ yp_part))
+    return yp_part + Z @ z
+
+
+class IDAProblem:
+    """Residual, Jacobian and contact event of ``C p' = f(t, p)`` on a DrainageSolver."""
+
+    def __init__(self, sol: DrainageSolver):
+        self.sol = sol
+        self.C = np.ascontiguousarray(sol.C)
+
+    def resfn(self, t, y, yp, res):
+        res[:] = self.C @ yp - self.sol._rhs(t, y)
+
+    def jacfn(self, t, y, yp, res, cj, JJ):
+        JJ[:, :] = cj * self.C - self.sol._jacobian(t, y)
+
+    def eventsfn(self, t, y, yp, events):
+        events[0] = np.min(self.sol.gap(t, y)) - self.sol.contact_gap
+
+
+def ida_atol(sol: DrainageSolver, rtol: float, atol_h: float, scale: float) -> np.ndarray:
+    norm_c = float(np.max(np.sum(np.abs(sol.C_full), axis=1)))
+    return np.full(sol.n, scale * (atol_h + rtol * sol.hs) / norm_c)
+
+
+def make_ida(prob: IDAProblem, rtol, atol, linsolver, calc_initcond=None, calc_init_dt=0.01):
+    def ev(t, y, yp, events):
+        prob.eventsfn(t, y, yp, events)
+
+    ev.terminal = [True]
+    ev.direction = [-1]
+    return IDA(prob.resfn, jacfn=prob.jacfn, rtol=rtol, atol=atol, linsolver=linsolver,
+               calc_initcond=calc_initcond, calc_init_dt=calc_init_dt, max_order=5,
+               max_num_steps=1_000_000, eventsfn=ev, num_events=1)
+
+
+def ida_init_diagnostic(prob: IDAProblem, yp_ref: np.ndarray, linsolver: str) -> str:
+    """Outcome of IDA's own calc_initcond='yp0' (nothing marked algebraic) from p = 0."""
+    n = prob.sol.n
+    atol = ida_atol(prob.sol, 1e-6, prob.sol.atol, 1.0)
+    out = []
+    for dt in (0.5, 0.01):
+        try:
+            r = make_ida(prob, 1e-6, atol, linsolver, "yp0", dt).init_step(
+                0.0, np.zeros(n), np.zeros(n))
+            if not r.success or not np.all(np.isfinite(r.yp)):
+                out.append(f"dt {dt:g}: failed (status {r.status}: {r.message})")
+                continue
+            dev = float(np.max(np.abs(r.yp - yp_ref)) / np.max(np.abs(yp_ref)))
+            out.append(f"dt {dt:g}: ok, max rel. deviation from exact p'(0) {dev:.1e}")
+        except Exception as exc:  # noqa: BLE001  (SUNDIALS failures arrive as RuntimeError)
+            out.append(f"dt {dt:g}: FAILED ({exc})")
+    return "IDA calc_initcond='yp0' at rtol 1e-6: " + "; ".join(out)
+
+
+def count_ida_steps(prob, rtol, atol, linsolver, yp0, t_end) -> int:
+    n = prob.sol.n
+    ida = make_ida(prob, rtol, atol, linsolver)
+    ida.init_step(0.0, np.zeros(n), yp0)
+    steps, t = 0, 0.0
+    while t < t_end:
+        r = ida.step(t_end, method="onestep", tstop=t_end)
+        if not r.success:
+            break
+        steps += 1
+        t = float(np.atleast_1d(r.t)[-1])
+        if r.status == 2:  # terminal contact root
+            break
+    return steps
+
+
+def run_ida(prob, rtol, atol, linsolver, yp0, tspan):
+    n = prob.sol.n
+    t0 = time.perf_counter()
+    r = make_ida(prob, rtol, atol, linsolver).solve(tspan, np.zeros(n), yp0)
+    return time.perf_counter() - t0, r
+
+
+def series_ida(prob, r, t_grid):
+    t = np.asarray(r.t)
+    keep = np.isin(t, t_grid)
+    sol = prob.sol
+    h0 = np.array([sol.gap(ti, yi)[0] for ti, yi in zip(t[keep], r.y[keep], strict=True)])
+    return t[keep], h0, r.y[keep] @ sol.W
+
+
+# ------------------------------------------------------------------------------ scoring
+def errors(t, h, F, ref):
+    t_ref, h_ref, F_ref = ref
+    _, i_ref, i = np.intersect1d(t_ref, t, return_indices=True)
+    eh = float(np.max(np.abs(h[i] - h_ref[i_ref])))
+    ef = float(np.max(np.abs(F[i] - F_ref[i_ref])) / np.max(np.abs(F_ref)))
+    return eh, ef, i.size
+
+
+def front(points):
+    """Work-precision front: (log err, log wall) of the points no other point beats on both."""
+    pts = sorted((e, w) for e, w in points if e > 0 and math.isfinite(e) and math.isfinite(w))
+    out, best = [], math.inf
+    for e, w in pts:            # increasing error: keep a point only if it is also faster
+        if w < best:
+            out.append((math.log(e), math.log(w)))
+            best = w
+    return out
+
+
+def equal_error_ratios(ida_points, our_points, k=9):
+    """wall(IDA) / wall(ours) at k log-spaced errors inside both fronts' ranges."""
+    a, b = front(ida_points), front(our_points)
+    if len(a) < 2 or len(b) < 2:
+        return None
+    lo, hi = max(a[0][0], b[0][0]), min(a[-1][0], b[-1][0])
+    if not lo < hi:
+        return None
+    le = np.linspace(lo, hi, k)
+    wa = np.interp(le, [p[0] for p in a], [p[1] for p in a])
+    wb = np.interp(le, [p[0] for p in b], [p[1] for p in b])
+    q = np.exp(wa - wb)
+    return dict(err_lo=math.exp(lo), err_hi=math.exp(hi), gmean=float(np.exp(np.mean(wa - wb))),
+                qmin=float(q.min()), qmax=float(q.max()))
+
+
+# ------------------------------------------------------------------------------ main
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=3, help="timing repeats (minimum is kept)")
+    ap.add_argument("--cases", nargs="+", default=list(cases()), choices=list(cases()))
+    ap.add_argument("--rtols", nargs="+", type=float, default=list(RTOLS))
+    ap.add_argument("--ida-extra", nargs="*", type=float, default=list(IDA_EXTRA_RTOLS),
+                    help="additional (looser) IDA rtols, to overlap our error range")
+    ap.add_argument("--atol-scale", type=float, default=1.0,
+                    help="multiplies IDA's per-component atol (see the module docstring)")
+    ap.add_argument("--linsolvers", nargs="+", default=["dense", "lapackdense"],
+                    choices=("dense", "lapackdense"))
+    args = ap.parse_args(argv)
+    threadpool_limits(limits=1, user_api="blas")
+    pools = ", ".join(f"{p['prefix']} {p.get('version')}: {p['num_threads']}"
+                      for p in threadpool_info() if p["user_api"] == "blas")
+
+    print("Measurement for the choice of time integrator (issue: 'choose by measurement'): "
+          f"SUNDIALS IDA via scikit-sundae {getattr(sksundae, '__version__', '?')} vs our "
+          "NDF/BDF (drainage_model.stepper)")
+    print(f"machine: {platform.processor() or platform.machine()}, python "
+          f"{platform.python_version()}, numpy {np.__version__}; BLAS threads: {pools}")
+    print(f"errors vs our solver at rtol {REF_RTOL:g} (atol {REF_ATOL:g} m) on the same grid; "
+          f"wall = min of {args.repeat}")
+    rows, notes, summary = [], [], {}
+    for name in args.cases:
+        sc = cases()[name]
+        assert sc.protocol.motor_stop_time is None, "the IDA driver assumes one smooth segment"
+        base = DrainageSolver(sc)
+        K = full_elastic_matrix(base)
+        t_grid = output_times(sc.protocol.end_time, sc.protocol.output_interval)
+        ref_res = run_ours(with_numerics(sc, rtol=REF_RTOL, atol=REF_ATOL), base, K)[1]
+        ref = series_ours(ref_res, t_grid)
+        tspan = t_grid
+        if ref_res.contact is not None:
+            tspan = t_grid[t_grid <= ref[0][-1] + 1e-12]
+            notes.append(f"{name}: contact (min h = 0) at t = {ref_res.contact.time:.6f} s in "
+                         f"the reference; both integrators stop there (IDA: terminal root); "
+                         f"scored on the {ref[0].size} output times t <= {ref[0][-1]:g} s")
+        prob = IDAProblem(base)
+        p0 = np.zeros(base.n)
+        yp0 = consistent_yp0(base, 0.0, p0)
+        res0 = float(np.max(np.abs(base.C @ yp0 - base._rhs(0.0, p0))) /
+                     np.max(np.abs(base._rhs(0.0, p0))))
+        rank = int(np.linalg.matrix_rank(base.C))
+        notes.append(f"{name}: rank C = {rank}/{base.n}, exact p'(0) residual "
+                     f"|C p' - f|/|f| = {res0:.1e}; "
+                     + ida_init_diagnostic(prob, yp0, args.linsolvers[0]))
+        pts = {}
+
+        def add_ours(label, rtol, atol):
+            sc_r = with_numerics(sc, rtol=rtol, atol=atol)
+            try:
+                walls = []
+                for _ in range(args.repeat):
+                    w, res = run_ours(sc_r, base, K)
+                    walls.append(w)
+                eh, ef, m = errors(*series_ours(res, t_grid), ref)
+                st = res.stats
+                note = "" if m == ref[0].size else f"reached only {m}/{ref[0].size} outputs"
+                if res.contact is not None:
+                    note += f"contact t={res.contact.time:.6f}"
+                rows.append((name, label, rtol, min(walls), st["steps"], str(st["rejected_steps"]),
+                             st["lu_decompositions"], st["nfev"], eh, ef, note))
+                pts.setdefault("ours", []).append((eh, min(walls)))
+            except Exception as exc:  # noqa: BLE001
+                rows.append((name, label, rtol, math.nan, 0, "-", 0, 0, math.nan, math.nan,
+                             f"FAIL {type(exc).__name__}: {exc}"))
+
+        def add_ida(ls, rtol):
+            label = "IDA " + ("dense" if ls == "dense" else "lapack")
+            atol = ida_atol(base, rtol, sc.numerics.atol, args.atol_scale)
+            try:
+                walls = []
+                for _ in range(args.repeat):
+                    w, r = run_ida(prob, rtol, atol, ls, yp0, tspan)
+                    walls.append(w)
+                eh, ef, m = errors(*series_ida(prob, r, t_grid), ref)
+                note = ""
+                if not r.success:
+                    note = f"FAIL status {r.status} at t={np.atleast_1d(r.t)[-1]:.6g}: {r.message}"
+                elif m < ref[0].size:
+                    note = f"FAIL: reached only {m}/{ref[0].size} outputs"
+                if r.t_events is not None and len(r.t_events):
+                    note += f"contact t={float(r.t_events[0]):.6f} "
+                note += f"atol_p={atol[0]:.2e} Pa"
+                steps = count_ida_steps(prob, rtol, atol, ls, yp0, float(tspan[-1]))
+                rows.append((name, label, rtol, min(walls), steps, "-", r.njev, r.nfev, eh, ef,
+                             note))
+                if not note.startswith("FAIL"):
+                    pts.setdefault(label, []).append((eh, min(walls)))
+            except Exception as exc:  # noqa: BLE001
+                rows.append((name, label, rtol, math.nan, 0, "-", 0, 0, math.nan, math.nan,
+                             f"FAIL {type(exc).__name__}: {exc}"))
+
+        for rtol in args.rtols:
+            add_ours("ours NDF", rtol, sc.numerics.atol)
+        for rtol in OURS_TIGHT_RTOLS:
+            add_ours(f"ours a{OURS_TIGHT_ATOL:.0e}", rtol, OURS_TIGHT_ATOL)
+        for ls in args.linsolvers:
+            for rtol in sorted(set(args.ida_extra) | set(args.rtols), reverse=True):
+                add_ida(ls, rtol)
+        summary[name] = {lab: equal_error_ratios(p, pts.get("ours", []))
+                         for lab, p in pts.items() if lab != "ours"}
+
+    # ---------------------------------------------------------------- table
+    print()
+    hdr = (f"{'case':<10} {'method':<12} {'rtol':>6} {'wall s':>7} {'steps':>5} {'rej':>3} "
+           f"{'LU':>3} {'nfev':>5} {'max|dh(0)|nm':>12} {'max|dF|/Fmax':>12}  note")
+    print(hdr)
+    print("-" * len(hdr))
+    prev = None
+    for (name, meth, rtol, wall, steps, rej, lu, nfev, eh, ef, note) in rows:
+        if prev is not None and name != prev:
+            print()
+        prev = name
+        print(f"{name:<10} {meth:<12} {rtol:>6.0e} {wall:>7.3f} {steps:>5d} {rej:>3} {lu:>3d} "
+              f"{nfev:>5d} {eh * 1e9:>12.3e} {ef:>12.3e}  {note}")
+    print()
+    print("ours NDF: default numerics.atol = 1e-12 m; ours a1e-16: numerics.atol = 1e-16 m. "
+          "IDA dense / lapack: linsolver 'dense' / 'lapackdense'. steps: accepted steps (IDA: "
+          "internal steps from an untimed onestep run; its rejections are not exposed); "
+          "LU: our LU factorisations / IDA Jacobian evaluations (each is followed by one LU); "
+          "nfev: right-hand-side (ours) / residual (IDA) evaluations.")
+    for n_ in notes:
+        print("note:", n_)
+
+    # ---------------------------------------------------------------- verdict
+    print()
+    print("Equal-error speed (work-precision fronts, central-gap error): wall IDA / wall ours, "
+          "geometric mean [min..max] over 9 log-spaced errors in the common range")
+    gms = {}
+    for name, d in summary.items():
+        for lab, q in d.items():
+            if q is None:
+                print(f"  {name:<10} {lab:<11} no common error range")
+                continue
+            gms.setdefault(lab, []).append(q["gmean"])
+            print(f"  {name:<10} {lab:<11} {q['gmean']:.2f} [{q['qmin']:.2f}..{q['qmax']:.2f}]"
+                  f"  for errors {q['err_lo'] * 1e9:.1e}..{q['err_hi'] * 1e9:.1e} nm")
+    fails = [r for r in rows if r[10].startswith("FAIL")]
+    print()
+    parts = []
+    for lab, g in gms.items():
+        m = math.exp(float(np.mean(np.log(g))))
+        who = "ours" if m > 1 else lab
+        parts.append(f"{lab} takes {m:.2f}x our wall time at equal error ({who} faster, by "
+                     f"{max(m, 1 / m):.2f}x; per case {', '.join(f'{x:.2f}' for x in g)})")
+    verdict = "VERDICT (measured): " + ("; ".join(parts) + ". " if parts else
+                                        "no equal-error comparison possible. ")
+    if fails:
+        verdict += ("Failures: " + "; ".join(f"{r[0]} {r[1]} rtol {r[2]:.0e}: {r[10]}"
+                                             for r in fails) + ". ")
+    else:
+        verdict += "Every run of both integrators reached its end (or the contact time). "
+    print(verdict)
+
+
+if __name__ == "__main__":
+    main()
