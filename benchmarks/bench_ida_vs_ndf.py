@@ -67,6 +67,7 @@ from __future__ import annotations
 import argparse
 import dataclasses as dc
 import math
+import os
 import platform
 import time
 
@@ -114,9 +115,9 @@ def full_elastic_matrix(sol: DrainageSolver) -> np.ndarray:
 # ------------------------------------------------------------------------------ our solver
 def run_ours(sc: Scenario, base: DrainageSolver, K: np.ndarray):
     sol = DrainageSolver(sc, grid=base.grid, elastic_matrix=K)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res = simulate(sc, solver=sol)
-    return time.perf_counter() - t0, res
+    return time.perf_counter() - t0, time.process_time() - c0, res
 
 
 def series_ours(res, t_grid: np.ndarray):
@@ -214,9 +215,9 @@ def count_ida_steps(prob, rtol, atol, linsolver, yp0, t_end) -> int:
 
 def run_ida(prob, rtol, atol, linsolver, yp0, tspan):
     n = prob.sol.n
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     r = make_ida(prob, rtol, atol, linsolver).solve(tspan, np.zeros(n), yp0)
-    return time.perf_counter() - t0, r
+    return time.perf_counter() - t0, time.process_time() - c0, r
 
 
 def series_ida(prob, r, t_grid):
@@ -294,11 +295,10 @@ def main(argv=None) -> None:
         base = DrainageSolver(sc)
         K = full_elastic_matrix(base)
         t_grid = output_times(sc.protocol.end_time, sc.protocol.output_interval)
-        ref_res = run_ours(with_numerics(sc, rtol=REF_RTOL, atol=REF_ATOL), base, K)[1]
+        ref_res = run_ours(with_numerics(sc, rtol=REF_RTOL, atol=REF_ATOL), base, K)[2]
         ref = series_ours(ref_res, t_grid)
-        tspan = t_grid
+        tspan = t_grid  # IDA runs to end_time unless its terminal contact root stops it
         if ref_res.contact is not None:
-            tspan = t_grid[t_grid <= ref[0][-1] + 1e-12]
             notes.append(f"{name}: contact (min h = 0) at t = {ref_res.contact.time:.6f} s in "
                          f"the reference; both integrators stop there (IDA: terminal root); "
                          f"scored on the {ref[0].size} output times t <= {ref[0][-1]:g} s")
@@ -311,75 +311,94 @@ def main(argv=None) -> None:
         notes.append(f"{name}: rank C = {rank}/{base.n}, exact p'(0) residual "
                      f"|C p' - f|/|f| = {res0:.1e}; "
                      + ida_init_diagnostic(prob, yp0, args.linsolvers[0]))
-        pts = {}
-
-        def add_ours(label, rtol, atol):
-            sc_r = with_numerics(sc, rtol=rtol, atol=atol)
-            try:
-                walls = []
-                for _ in range(args.repeat):
-                    w, res = run_ours(sc_r, base, K)
-                    walls.append(w)
-                eh, ef, m = errors(*series_ours(res, t_grid), ref)
-                st = res.stats
-                note = "" if m == ref[0].size else f"reached only {m}/{ref[0].size} outputs"
-                if res.contact is not None:
-                    note += f"contact t={res.contact.time:.6f}"
-                rows.append((name, label, rtol, min(walls), st["steps"], str(st["rejected_steps"]),
-                             st["lu_decompositions"], st["nfev"], eh, ef, note))
-                pts.setdefault("ours", []).append((eh, min(walls)))
-            except Exception as exc:  # noqa: BLE001
-                rows.append((name, label, rtol, math.nan, 0, "-", 0, 0, math.nan, math.nan,
-                             f"FAIL {type(exc).__name__}: {exc}"))
-
-        def add_ida(ls, rtol):
-            label = "IDA " + ("dense" if ls == "dense" else "lapack")
-            atol = ida_atol(base, rtol, sc.numerics.atol, args.atol_scale)
-            try:
-                walls = []
-                for _ in range(args.repeat):
-                    w, r = run_ida(prob, rtol, atol, ls, yp0, tspan)
-                    walls.append(w)
-                eh, ef, m = errors(*series_ida(prob, r, t_grid), ref)
-                note = ""
-                if not r.success:
-                    note = f"FAIL status {r.status} at t={np.atleast_1d(r.t)[-1]:.6g}: {r.message}"
-                elif m < ref[0].size:
-                    note = f"FAIL: reached only {m}/{ref[0].size} outputs"
-                if r.t_events is not None and len(r.t_events):
-                    note += f"contact t={float(r.t_events[0]):.6f} "
-                note += f"atol_p={atol[0]:.2e} Pa"
-                steps = count_ida_steps(prob, rtol, atol, ls, yp0, float(tspan[-1]))
-                rows.append((name, label, rtol, min(walls), steps, "-", r.njev, r.nfev, eh, ef,
-                             note))
-                if not note.startswith("FAIL"):
-                    pts.setdefault(label, []).append((eh, min(walls)))
-            except Exception as exc:  # noqa: BLE001
-                rows.append((name, label, rtol, math.nan, 0, "-", 0, 0, math.nan, math.nan,
-                             f"FAIL {type(exc).__name__}: {exc}"))
-
+        # jobs: (label, rtol, run() -> (wall, cpu, result)); repeats are interleaved across
+        # all jobs of the case so that a change in machine load hits every method alike
+        jobs = []
         for rtol in args.rtols:
-            add_ours("ours NDF", rtol, sc.numerics.atol)
+            jobs.append(("ours NDF", rtol, sc.numerics.atol))
         for rtol in OURS_TIGHT_RTOLS:
-            add_ours(f"ours a{OURS_TIGHT_ATOL:.0e}", rtol, OURS_TIGHT_ATOL)
+            jobs.append((f"ours a{OURS_TIGHT_ATOL:.0e}", rtol, OURS_TIGHT_ATOL))
         for ls in args.linsolvers:
             for rtol in sorted(set(args.ida_extra) | set(args.rtols), reverse=True):
-                add_ida(ls, rtol)
-        summary[name] = {lab: equal_error_ratios(p, pts.get("ours", []))
-                         for lab, p in pts.items() if lab != "ours"}
+                jobs.append(("IDA " + ("dense" if ls == "dense" else "lapack"), rtol, ls))
+
+        def run_job(job, sc=sc, base=base, K=K, prob=prob, yp0=yp0, tspan=tspan):
+            label, rtol, opt = job
+            if label.startswith("ours"):
+                return run_ours(with_numerics(sc, rtol=rtol, atol=opt), base, K)
+            return run_ida(prob, rtol, ida_atol(base, rtol, sc.numerics.atol, args.atol_scale),
+                           opt, yp0, tspan)
+
+        timings = {i: [] for i in range(len(jobs))}
+        results, errs = {}, {}
+        for _ in range(args.repeat):
+            for i, job in enumerate(jobs):
+                if i in errs:
+                    continue
+                try:
+                    w, c, res = run_job(job)
+                except Exception as exc:  # noqa: BLE001  (a failure is a measured outcome)
+                    errs[i] = f"FAIL {type(exc).__name__}: {exc}"
+                    continue
+                timings[i].append((w, c))
+                results[i] = res
+        pts = {}
+        for i, (label, rtol, opt) in enumerate(jobs):
+            if i in errs:
+                rows.append((name, label, rtol, math.nan, math.nan, 0, "-", 0, 0, math.nan,
+                             math.nan, errs[i]))
+                continue
+            wall = min(w for w, _ in timings[i])
+            cpu = min(c for _, c in timings[i])
+            res = results[i]
+            if label.startswith("ours"):
+                eh, ef, m = errors(*series_ours(res, t_grid), ref)
+                st = res.stats
+                note = "" if m == ref[0].size else f"FAIL: reached only {m}/{ref[0].size} outputs"
+                if res.contact is not None:
+                    note += f"contact t={res.contact.time:.6f}"
+                rows.append((name, label, rtol, wall, cpu, st["steps"],
+                             str(st["rejected_steps"]), st["lu_decompositions"], st["nfev"], eh,
+                             ef, note))
+                key = "ours"
+            else:
+                atol = ida_atol(base, rtol, sc.numerics.atol, args.atol_scale)
+                eh, ef, m = errors(*series_ida(prob, res, t_grid), ref)
+                note = ""
+                if not res.success:
+                    note = (f"FAIL status {res.status} at t={np.atleast_1d(res.t)[-1]:.6g}: "
+                            f"{res.message} ")
+                elif m < ref[0].size:
+                    note = f"FAIL: reached only {m}/{ref[0].size} outputs "
+                if res.t_events is not None and len(res.t_events):
+                    note += f"contact t={float(res.t_events[0]):.6f} "
+                note += f"atol_p={atol[0]:.2e} Pa"
+                steps = count_ida_steps(prob, rtol, atol, opt, yp0, float(tspan[-1]))
+                rows.append((name, label, rtol, wall, cpu, steps, "-", res.njev, res.nfev, eh, ef,
+                             note))
+                key = label
+            if not note.startswith("FAIL"):
+                pts.setdefault(key, []).append((eh, wall, cpu))
+        summary[name] = {
+            lab: {kind: equal_error_ratios([(e, t[j]) for e, *t in p],
+                                           [(e, t[j]) for e, *t in pts.get("ours", [])])
+                  for j, kind in enumerate(("wall", "cpu"))}
+            for lab, p in pts.items() if lab != "ours"}
 
     # ---------------------------------------------------------------- table
     print()
-    hdr = (f"{'case':<10} {'method':<12} {'rtol':>6} {'wall s':>7} {'steps':>5} {'rej':>3} "
+    hdr = (f"{'case':<10} {'method':<12} {'rtol':>6} {'wall s':>7} {'cpu s':>7} {'steps':>5} "
+           f"{'rej':>3} "
            f"{'LU':>3} {'nfev':>5} {'max|dh(0)|nm':>12} {'max|dF|/Fmax':>12}  note")
     print(hdr)
     print("-" * len(hdr))
     prev = None
-    for (name, meth, rtol, wall, steps, rej, lu, nfev, eh, ef, note) in rows:
+    for (name, meth, rtol, wall, cpu, steps, rej, lu, nfev, eh, ef, note) in rows:
         if prev is not None and name != prev:
             print()
         prev = name
-        print(f"{name:<10} {meth:<12} {rtol:>6.0e} {wall:>7.3f} {steps:>5d} {rej:>3} {lu:>3d} "
+        print(f"{name:<10} {meth:<12} {rtol:>6.0e} {wall:>7.3f} {cpu:>7.3f} {steps:>5d} {rej:>3} "
+              f"{lu:>3d} "
               f"{nfev:>5d} {eh * 1e9:>12.3e} {ef:>12.3e}  {note}")
     print()
     print("ours NDF: default numerics.atol = 1e-12 m; ours a1e-16: numerics.atol = 1e-16 m. "
@@ -392,32 +411,69 @@ def main(argv=None) -> None:
 
     # ---------------------------------------------------------------- verdict
     print()
-    print("Equal-error speed (work-precision fronts, central-gap error): wall IDA / wall ours, "
-          "geometric mean [min..max] over 9 log-spaced errors in the common range")
-    gms = {}
+    print("Equal-error speed on the work-precision fronts (central-gap error): time(IDA) / "
+          "time(ours), geometric mean [min..max] over 9 log-spaced errors in the common range")
+    gms: dict[tuple[str, str], list[float]] = {}
     for name, d in summary.items():
-        for lab, q in d.items():
-            if q is None:
-                print(f"  {name:<10} {lab:<11} no common error range")
-                continue
-            gms.setdefault(lab, []).append(q["gmean"])
-            print(f"  {name:<10} {lab:<11} {q['gmean']:.2f} [{q['qmin']:.2f}..{q['qmax']:.2f}]"
-                  f"  for errors {q['err_lo'] * 1e9:.1e}..{q['err_hi'] * 1e9:.1e} nm")
-    fails = [r for r in rows if r[10].startswith("FAIL")]
+        for lab, qq in d.items():
+            txt = []
+            for kind in ("wall", "cpu"):
+                q = qq[kind]
+                if q is None:
+                    txt.append(f"{kind}: no common error range")
+                    continue
+                gms.setdefault((lab, kind), []).append(q["gmean"])
+                txt.append(f"{kind} {q['gmean']:.2f} [{q['qmin']:.2f}..{q['qmax']:.2f}]")
+            q = qq["wall"] or qq["cpu"]
+            rng = (f"  (errors {q['err_lo'] * 1e9:.1e}..{q['err_hi'] * 1e9:.1e} nm)"
+                   if q else "")
+            print(f"  {name:<10} {lab:<11} " + ", ".join(txt) + rng)
+    fails = [r for r in rows if r[11].startswith("FAIL")]
+    load1 = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+    print(f"load average at the end: {load1:.2f} on {os.cpu_count()} CPUs (cpu s = process "
+          "time, robust to other processes; BLAS is single-threaded, so cpu ~ wall when idle)")
     print()
     parts = []
-    for lab, g in gms.items():
+    for (lab, kind), g in gms.items():
         m = math.exp(float(np.mean(np.log(g))))
         who = "ours" if m > 1 else lab
-        parts.append(f"{lab} takes {m:.2f}x our wall time at equal error ({who} faster, by "
-                     f"{max(m, 1 / m):.2f}x; per case {', '.join(f'{x:.2f}' for x in g)})")
-    verdict = "VERDICT (measured): " + ("; ".join(parts) + ". " if parts else
-                                        "no equal-error comparison possible. ")
+        n_faster = sum(x < 1 for x in g)
+        parts.append(f"{lab} needs {m:.2f}x our {kind} time ({who} faster by {max(m, 1 / m):.2f}x"
+                     f"; per case {', '.join(f'{x:.2f}' for x in g)}; IDA faster in {n_faster}"
+                     f" of {len(g)} cases)")
+    verdict = "VERDICT (measured, at equal achieved central-gap error): " + (
+        "; ".join(parts) + ". " if parts else "no equal-error comparison possible. ")
     if fails:
-        verdict += ("Failures: " + "; ".join(f"{r[0]} {r[1]} rtol {r[2]:.0e}: {r[10]}"
+        verdict += ("Failures: " + "; ".join(f"{r[0]} {r[1]} rtol {r[2]:.0e}: {r[11]}"
                                              for r in fails) + ". ")
     else:
-        verdict += "Every run of both integrators reached its end (or the contact time). "
+        verdict += ("No integration failed, including the rigid wall's rank-one mass matrix "
+                    "(IDA's iteration matrix cj C - J stays regular for this index-1 DAE) and "
+                    "both contact stops. ")
+    ic = [n_ for n_ in notes if "FAILED" in n_ or "failed" in n_]
+    if ic:
+        verdict += ("IDA's own consistent initialisation was fragile: " +
+                    " | ".join(n_.split("; IDA ")[0].split(":")[0] + ": IDA " +
+                               n_.split("; IDA ", 1)[1] for n_ in ic) +
+                    "; the timed IDA runs start from the exact p'(0) supplied by the script. ")
+    by_key = {(r[0], r[1], r[2]): r for r in rows if not r[11].startswith("FAIL")}
+    sr, lr = [], []
+    for (name, meth, rtol), r in by_key.items():
+        o = by_key.get((name, "ours NDF", rtol))
+        if meth.startswith("IDA") and o is not None and o[5] > 0 and o[7] > 0:
+            sr.append(r[5] / o[5])
+            lr.append(r[7] / o[7])
+    lu_per_step = [r[7] / r[5] for r in by_key.values() if r[1].startswith("ours") and r[5]]
+    if sr:
+        verdict += (f"At equal rtol IDA takes {min(sr):.1f}-{max(sr):.1f}x our steps with "
+                    f"{min(lr):.2f}-{max(lr):.2f}x our LU factorisations (IDA keeps its "
+                    "factorised iteration matrix until cj has changed substantially, rescaling "
+                    "the Newton correction meanwhile; ours refactors at every step-size "
+                    f"change: {min(lu_per_step):.2f}-{max(lu_per_step):.2f} LU per step): more, "
+                    "cheaper steps against fewer, costlier ones controlled on the gap itself. ")
+    verdict += ("With the default atol (1e-12 m on h) our error floors at ~1e-3 nm for "
+                "rtol <= 1e-7; that is the tolerance, not the method (the atol 1e-16 rows keep "
+                "converging).")
     print(verdict)
 
 

@@ -54,7 +54,8 @@ def main(argv=None) -> None:
     eh = np.max(np.abs(res.central_gap - h_ref))
     ef = np.max(np.abs(res.hydrodynamic_force - f_ref)) / np.max(np.abs(f_ref))
     st = res.stats
-    print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
+    machine = platform.processor() or platform.machine()
+    print(f"machine: {machine}, python {platform.python_version()}")
     print(f"default scenario (Fig. 4b, {st['radial_nodes']} nodes, rtol {args.rtol:g}): "
           f"wall {min(walls):.3f} s (min of {args.repeat}; setup incl. elastic matrix "
           f"{min(setups):.3f} s)")

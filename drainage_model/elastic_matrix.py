@@ -42,7 +42,7 @@ loss of accuracy near the diagonal).  Each hat is integrated element by element:
   This is robust to abrupt changes of the element size (tiny elements next to large ones).
 * row 0 (``r = 0``, ``K(0) = pi/2``): ``w(0) = (2/E*) int p ds``, exactly.
 
-Measured entry accuracy ~1e-13 relative (tests against adaptive quadrature).
+Measured entry accuracy <= 1e-14 relative (tests against adaptive quadrature).
 
 ``K_corr`` (model ``"layered"``):
 
@@ -61,8 +61,9 @@ The cost grows like ``r_max/delta``: above ``max_xi_points`` quadrature nodes (d
 16384, i.e. ``r_max/delta`` above ~560) a :class:`~drainage_model.errors.ParameterError`
 naming ``coating.thickness`` is raised and the thin-layer operator
 (:func:`thin_layer_operator`, VERIFICATION.md §3.4) is the recommended model; for such thin
-layers ``w`` is local and the two-term operator is accurate to ``O((delta/l)^4)`` for a pressure
-varying on the scale ``l``.
+layers ``w`` is local, and for a pressure varying on the scale ``l`` the two-term operator has
+a relative error ``O((delta/l)^4)`` for compressible layers and ``O((delta/l)^2)`` at
+``nu = 1/2`` (``-43 (delta/c)^2`` at the centre of the drainage load, ``c = sqrt(2RD)``).
 
 Numerical ill-conditioning (NUMERICS.md §2.3): ``K`` is a smoothing operator and, for
 ``nu -> 1/2`` thin layers, nearly singular at low wavenumber; it is meant to be applied

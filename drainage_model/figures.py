@@ -395,7 +395,7 @@ def fig3b(runs: Runs, facts: dict):
 def _fig4(runs: Runs, facts: dict, base: Scenario, tag: str, title: str):
     fig = _new_figure()
     ax = fig.subplots()
-    inset = ax.inset_axes([0.56, 0.52, 0.41, 0.44])
+    inset = ax.inset_axes([0.52, 0.64, 0.45, 0.33])
     cases = [("half_space", variant(base, model="half_space", hs=0.0)),
              ("noslip", variant(base, hs=0.0)),
              ("hs35", variant(base, hs=35e-9)),
@@ -415,7 +415,7 @@ def _fig4(runs: Runs, facts: dict, base: Scenario, tag: str, title: str):
             facts[f"{tag}_contact_time_s_{key}"] = float(res.contact.time)
     d = base.dimensionless()
     ax.set_yscale("log")
-    ax.set_ylim(5.0, 1.3 * base.apparatus.initial_gap * 1e9)
+    ax.set_ylim(5.0, 2e4)
     ax.set_xlim(0.0, base.protocol.end_time)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("central gap h(0, t) (nm)")
@@ -447,17 +447,21 @@ def _profiles_figure(runs: Runs, facts: dict, base: Scenario, tag: str, title: s
     t = base.protocol.profile_times[0]
     fig = _new_figure()
     ax = fig.subplots()
+    y_top = 0.0
     for key, sc, st in cases:
         res = runs(variant(sc, name=f"{tag}-{key}"))
         p = _profile_at(res, t)
         sel = p.r <= r_max_um * 1e-6
         ax.plot(_um(p.r[sel]), _nm(p.gap[sel]), **st)
+        if sc.coating.model != "rigid":
+            y_top = max(y_top, float(_nm(p.gap[sel]).max()))
         facts[f"{tag}_{key}"] = {"central_gap_nm": float(p.gap[0] * 1e9),
                                  "min_gap_nm": float(p.gap.min() * 1e9),
                                  "shape": p.shape_class,
                                  "dimple_radii_um": [round(x * 1e6, 2)
                                                      for x in p.dimple_radii]}
     ax.set_xlim(0.0, r_max_um)
+    ax.set_ylim(0.0, 1.05 * y_top)
     ax.set_xlabel(r"radial position r ($\mu$m)")
     ax.set_ylabel("gap h(r) (nm)")
     ax.set_title(f"{title} (model): profiles at t = {t:g} s, "
@@ -477,13 +481,13 @@ def _fig5_cases(base: Scenario):
 def fig5a(runs: Runs, facts: dict):
     """Profiles at 95.2 s for the Fig. 4a parameters."""
     base = fig4a_scenario()
-    return _profiles_figure(runs, facts, base, "fig5a", "Fig. 5a", _fig5_cases(base), 250.0)
+    return _profiles_figure(runs, facts, base, "fig5a", "Fig. 5a", _fig5_cases(base), 150.0)
 
 
 def fig5b(runs: Runs, facts: dict):
     """Profiles at 71.2 s for the Fig. 4b parameters."""
     base = fig4b_scenario()
-    return _profiles_figure(runs, facts, base, "fig5b", "Fig. 5b", _fig5_cases(base), 250.0)
+    return _profiles_figure(runs, facts, base, "fig5b", "Fig. 5b", _fig5_cases(base), 150.0)
 
 
 def figS4(runs: Runs, facts: dict):
@@ -503,7 +507,7 @@ def figS4(runs: Runs, facts: dict):
         ("half_space", variant(base, model="half_space", hs=0.0), STYLE["half_space"]),
         ("rigid", variant(base, model="rigid", hs=0.0), STYLE["rigid"]),
     ]
-    return _profiles_figure(runs, facts, base, "figS4", "Fig. S4", cases, 250.0)
+    return _profiles_figure(runs, facts, base, "figS4", "Fig. S4", cases, 150.0)
 
 
 def _cf_scenario(base: Scenario, stop: float, end: float, name: str) -> Scenario:
@@ -528,7 +532,7 @@ def fig6a(runs: Runs, facts: dict):
                   f"T = {thick.dimensionless().T:.2f} (330 $\\mu$m, $h_0$, V assumed)"))
     fig = _new_figure()
     ax = fig.subplots()
-    inset = ax.inset_axes([0.58, 0.55, 0.39, 0.41])
+    inset = ax.inset_axes([0.64, 0.56, 0.33, 0.40])
     for key, sc, color, label in cases:
         res = runs(sc)
         hs = sc.fluid.shifted_plane
@@ -553,7 +557,7 @@ def fig6a(runs: Runs, facts: dict):
     ax.set_ylim(0.0, None)
     ax.set_title("Fig. 6a (model): constant-force drainage, motor stops at 50 s, "
                  "$h_s$ = 35 nm", fontsize=10)
-    ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 0.0))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.08, 0.99))
     ax.grid(alpha=0.3)
     inset.axvline(stop, color="0.4", ls="--", lw=0.8)
     inset.set_xlabel("t (s)", fontsize=7)

@@ -8,8 +8,9 @@
 Navier slip factor ``phi`` (slip length ``b``, VERIFICATION.md §3.1) multiplies the flux:
 two slipping walls ``phi = 1 + 6b/H``, one wall ``phi = (H + 4b)/(H + b)``, ``H = h + h_s``.
 
-Discretely (radial_grid.py), with face gap ``h_{i+1/2} = (h_i + h_{i+1})/2 - (r_{i+1}-r_i)^2/8R`` (the mean of the nodal
-gaps, with the paraboloid's part made exact; second order),
+Discretely (radial_grid.py), with the face gap
+``h_{i+1/2} = (h_i + h_{i+1})/2 - (r_{i+1}-r_i)^2/8R`` (the mean of the nodal gaps, with the
+paraboloid's part made exact; second order),
 
 .. math::  (L(h) p)_i = G_{i+1/2} m(h_{i+1/2}) (p_{i+1} - p_i)
                        - G_{i-1/2} m(h_{i-1/2}) (p_i - p_{i-1}),

@@ -19,6 +19,7 @@ import numpy as np
 from .morphology import classify_profile
 from .stepper import ContactEvent, DrainageSolver
 
+
 @dataclass(frozen=True)
 class Profile:
     """Radial profiles at one time (SI): gap h, pressure p, deformation w; and their shape."""

@@ -87,15 +87,19 @@ def default_grid(scenario) -> RadialGrid:
     return stretched_grid(r_max, scenario.numerics.radial_nodes - 1, min(fine, r_max))
 
 
-#: The two-term thin-layer operator replaces the full X kernel only for coatings this thin
-#: compared with the hydrodynamic radius sqrt(R h0): its relative error is ~ (c5/c3) T^2.
-THIN_LAYER_MAX_T = 0.1
+#: The two-term thin-layer operator (VERIFICATION.md §3.4) replaces the full X kernel only when
+#: the full kernel's xi quadrature would exceed its cost bound AND the layer is this thin
+#: compared with the hydrodynamic radius: its error on the deformation under the drainage load
+#: is ~43 (delta/c)^2 at nu = 1/2 with c = sqrt(2 R D) (measured, tests/test_elastic_matrix.py),
+#: i.e. <= 0.2 % at D = h0 for T = delta/sqrt(R h0) <= 0.01.
+THIN_LAYER_MAX_T = 0.01
 
 
 def elastic_operator_kind(scenario, grid: RadialGrid) -> str:
     """Which elastic operator serves the scenario: "rigid", "half_space", "layered" (full
-    X kernel) or "thin_layer" (two-term operator, VERIFICATION.md §3.4, when the full kernel's
-    xi quadrature would exceed its cost bound and T = delta/sqrt(R h0) <= 0.1)."""
+    X kernel) or "thin_layer" (two-term operator, when the full kernel's xi quadrature would
+    exceed its cost bound and T = delta/sqrt(R h0) <= THIN_LAYER_MAX_T). A layer too thin for
+    the full kernel but too thick for the two-term operator raises a ParameterError."""
     from .elastic_matrix import DEFAULT_MAX_XI_POINTS, xi_point_count
 
     c = scenario.coating

@@ -258,16 +258,17 @@ def test_layered_uniform_load_vs_one_dimensional_quadrature():
                                thickness=delta) @ p
     ref = uniform_disk_half_space(r, pressure=1.0, radius=a, youngs_modulus=E, poisson_ratio=nu)
     xmax = 40.0 / delta
-    for k, ri in enumerate(r[::4]):
+    for k in sorted(set(range(0, r.size, 8)) | {r.size - 1}):  # incl. r_max: frequency 2 r_max
+        ri = r[k]
         def f(x, ri=ri):
             return float(layered_kernel_minus_one(x * delta, nu)) * j0(x * ri) * j1(x * a) / x
 
         edges = np.arange(1e-12, xmax, np.pi / (ri + a))
         corr = sum(quad(f, x0, x1, epsabs=1e-15, epsrel=1e-13)[0]
                    for x0, x1 in zip(edges, np.append(edges[1:], xmax), strict=True))
-        ref_k = ref[4 * k] + 2 * a * corr
+        ref_k = ref[k] + 2 * a * corr
         # quadrature-vs-quadrature: measured 9.6e-11 of the centre value; allow 1e-9
-        assert abs(w[4 * k] - ref_k) <= 1e-9 * abs(w[0]), ri
+        assert abs(w[k] - ref_k) <= 1e-9 * abs(w[0]), ri
 
 
 TABLE = {  # VERIFICATION.md §3.4, w(0) E*/(p_c c), mpmath 30 digits; nu = 0.3, 0.45, 0.49, 0.5
@@ -292,9 +293,9 @@ def test_reference_integral_reproduces_table():
 def _table_grid(T: float) -> np.ndarray:
     # fine compared with delta and c near the centre (h = min(delta/8, c/60)), geometric 6 %
     # outwards.  r_max: for thin layers the layered kernel decays like e^{-0.7 |r-s|/delta}, so
-    # the truncated tail of the load is irrelevant at r_max = 100 delta; for T' >= 1 the
+    # the truncated tail of the load is irrelevant at r_max >= 50 delta; for T' >= 1 the
     # half-space-like tail is bounded by (4/3pi)(c/r_max)^3 < 5e-5 at r_max = 30c.
-    r_max = {0.01: 1.0, 0.03: 2.0, 0.1: 4.0, 0.3: 10.0, 1.0: 20.0, 3.0: 30.0, 10.0: 30.0}[T]
+    r_max = {0.01: 0.6, 0.03: 1.5, 0.1: 4.0, 0.3: 10.0, 1.0: 20.0, 3.0: 30.0, 10.0: 30.0}[T]
     h0 = min(T / 8, 1 / 60)
     return graded_grid(h0, min(max(20 * T, 0.05), 1.0), r_max, 1.06)
 

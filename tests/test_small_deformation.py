@@ -8,9 +8,12 @@ At prescribed constant approach speed (k = inf), ``F/F_rigid = 1 - c kappa D^{-n
 * thin incompressible bonded layer (nu = 1/2): ``(32/35) eta delta^3 V/(G D^4)``.
 
 F_rigid is the rigid run on the same grid and outer radius, so that discretisation errors of the
-rigid force cancel in the ratio. Each coefficient is extrapolated to zero compliance from runs at
-compliance kappa and 2 kappa (c = 2 c(kappa) - c(2 kappa), removing the O(kappa^2) term, as in
-VERIFICATION.md §3.2). The outer radius is large (r_max = 120 sqrt(R h)), since O(kappa)
+rigid force cancel in the ratio. The two thin-layer laws are asymptotics of the two-term
+thin-layer operator w = delta p/M - B delta^3 lap p (VERIFICATION.md §3.4), so those runs use that
+operator explicitly (the full X kernel differs from it by ~43 (delta/c)^2 at nu = 1/2; its thin
+limits are tested statically in tests/test_elastic_matrix.py). Each coefficient is extrapolated
+to zero compliance from runs at compliance kappa and 2 kappa (c = 2 c(kappa) - c(2 kappa),
+removing the O(kappa^2) term, as in VERIFICATION.md §3.2). The outer radius is large (r_max = 120 sqrt(R h)), since O(kappa)
 corrections are sensitive to truncation (NUMERICS.md §2.3). Each constant is asserted within 1 %.
 """
 
@@ -21,15 +24,17 @@ import math
 
 import pytest
 
+from drainage_model.elastic_matrix import thin_layer_operator
 from drainage_model.parameters import Scenario
-from drainage_model.stepper import DrainageSolver
+from drainage_model.stepper import DrainageSolver, default_grid
 
 R, ETA, V = 50e-3, 0.1, 1e-6  # r_max = 120 sqrt(R h) = 27 mm < R
 H_REF = 1e-6  # gap unit
 L_REF = math.sqrt(R * H_REF)
 
 
-def run_force(model, *, E, nu=0.5, thickness=None, D_hat=(4.0, 2.0), nodes=300, start=8.0):
+def run_force(model, *, E, nu=0.5, thickness=None, D_hat=(4.0, 2.0), nodes=300, start=8.0,
+              thin_layer=False):
     s = Scenario.default()
     s = dc.replace(
         s,
@@ -44,7 +49,13 @@ def run_force(model, *, E, nu=0.5, thickness=None, D_hat=(4.0, 2.0), nodes=300, 
         numerics=dc.replace(s.numerics, radial_nodes=nodes, rtol=1e-9, atol=1e-16,
                             outer_radius=120 * L_REF),
     )
-    sol = DrainageSolver(s)
+    K = None
+    if thin_layer:
+        grid = default_grid(s)
+        K = thin_layer_operator(grid.r, youngs_modulus=E, poisson_ratio=nu, thickness=thickness)
+        sol = DrainageSolver(s, grid=grid, elastic_matrix=K)
+    else:
+        sol = DrainageSolver(s)
     out = []
     for d in D_hat:
         sol.advance_to((start - d) * H_REF / V)
@@ -94,7 +105,7 @@ def test_winkler_constant_12_5(rigid_force):
                 for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True)]
 
     cs = extrapolated(coefficient, lambda sc: (sc, run_force("layered", E=E * sc, nu=nu,
-                                                              thickness=delta)))
+                                                              thickness=delta, thin_layer=True)))
     for c in cs:
         assert c == pytest.approx(12 / 5, rel=0.01), cs
 
@@ -110,6 +121,6 @@ def test_thin_incompressible_constant_32_35(rigid_force):
                 for f, f0, d in zip(F, rigid_force, (4.0, 2.0), strict=True)]
 
     cs = extrapolated(coefficient, lambda sc: (sc, run_force("layered", E=E * sc, nu=nu,
-                                                              thickness=delta)))
+                                                              thickness=delta, thin_layer=True)))
     for c in cs:
         assert c == pytest.approx(32 / 35, rel=0.01), cs
