@@ -45,6 +45,9 @@ from .lubrication import LubricationOperator, Mobility
 from .radial_grid import RadialGrid, stretched_grid
 
 NEWTON_MAXITER = 4
+# The LU of C - c J is kept while c stays within this ratio of the c it was built with (as
+# SUNDIALS IDA does); the Newton correction is then rescaled by 2/(1 + c_LU/c).
+LU_REUSE_MIN, LU_REUSE_MAX = 0.6, 1.0 / 0.6
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 STATE_VERSION = 1
@@ -181,6 +184,7 @@ class DrainageSolver:
         self._J: np.ndarray | None = None
         self._jac_current = False
         self._LU = None
+        self._c_LU = 0.0
         V = abs(self._V)
         tau = (self.h0 + self.hs) / V if V > 0 else 1.0
         self._h_abs = 1e-4 * tau * math.sqrt(self.rtol)
@@ -317,6 +321,8 @@ class DrainageSolver:
             if not np.all(np.isfinite(f)):
                 break
             dy = lu_solve(self._LU, c * f - Cpsi - Cd, check_finite=False)
+            if c != self._c_LU:
+                dy *= 2.0 / (1.0 + self._c_LU / c)
             Cdy_full = self.C_full @ dy
             dy_norm = float(np.max(np.abs(Cdy_full) / scale))
             rate = None if dy_norm_old is None else dy_norm / dy_norm_old
@@ -358,7 +364,6 @@ class DrainageSolver:
                 new_h = t_bound - t
                 bt.change_differences(D, order, new_h / h_abs)
                 self._n_equal = 0
-                self._LU = None
                 h_abs = new_h
                 t_new = t_bound
             h = t_new - t
@@ -372,8 +377,9 @@ class DrainageSolver:
                 if self._J is None:
                     self._J = self._jacobian(t_new, y_pred)
                     self._jac_current = True
-                if self._LU is None:
+                if self._LU is None or not (LU_REUSE_MIN < c / self._c_LU < LU_REUSE_MAX):
                     self._LU = lu_factor(self.C - c * self._J, check_finite=False)
+                    self._c_LU = c
                     self.stats["lu_decompositions"] += 1
                 converged, n_iter, y_new, d = self._newton(t_new, y_pred, c, psi, scale)
                 if not converged:
@@ -430,14 +436,12 @@ class DrainageSolver:
             self._h_abs *= factor
             bt.change_differences(D, order, factor)
             self._n_equal = 0
-            self._LU = None
         elif clipped_from is not None and clipped_from > h_abs:
             # the step was shortened only to land on t_bound: resume the natural size
             factor = min(clipped_from / h_abs, MAX_FACTOR)
             self._h_abs *= factor
             bt.change_differences(D, order, factor)
             self._n_equal = 0
-            self._LU = None
 
     def _min_gap_now(self) -> float:
         return float(np.min(self.gap(self.t, self._D[0])))
@@ -589,6 +593,7 @@ class DrainageSolver:
             "has_J": np.array(self._J is not None),
             "J": self._J.copy() if self._J is not None else np.zeros((0, 0)),
             "has_LU": np.array(self._LU is not None),
+            "c_LU": np.array(self._c_LU),
             "LU": self._LU[0].copy() if self._LU is not None else np.zeros((0, 0)),
             "piv": self._LU[1].copy() if self._LU is not None else np.zeros(0, dtype=np.int32),
             "has_last": np.array(self._last is not None),
@@ -630,6 +635,7 @@ class DrainageSolver:
             if st["LU"].shape != (n, n) or st["piv"].shape != (n,):
                 raise ValueError("state arrays LU/piv have the wrong shape")
             self._LU = (np.array(st["LU"], dtype=float), np.array(st["piv"], dtype=np.int32))
+            self._c_LU = float(st["c_LU"])
         else:
             self._LU = None
         if bool(st["has_last"]):
