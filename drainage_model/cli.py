@@ -7,6 +7,10 @@ Commands:
   ``DIR/timeseries.csv`` and ``DIR/profiles.csv``.
 * ``drainage show [SCENARIO.toml]``: validate a scenario and print it (TOML, SI units) with its
   dimensionless groups.
+* ``drainage build-ssp [--output DIR] [--fmu-dir DIR]``: pack the SSP systems
+  (:mod:`drainage_model.ssp_build`).
+* ``drainage cosim SYSTEM.ssp --engine libcosim|fmpy|omsimulator --step 0.1s
+  [--parameter-set NAME] [--output DIR]``: run an SSP system (:mod:`drainage_model.ssp_run`).
 
 Exit status: 0 on success, 2 for invalid input (bad parameter, malformed scenario file,
 unreadable file or unwritable output: one line ``drainage: error: <message>`` on stderr, no
@@ -213,6 +217,203 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _require(module: str, command: str) -> None:
+    """Exit 2 with an install hint if an optional dependency is missing."""
+    import importlib.util
+
+    if importlib.util.find_spec(module) is None:
+        raise CommandError(f"'drainage {command}' needs the Python package {module!r}: "
+                           "pip install 'drainage-model[science]'")
+
+
+def cmd_figures(args: argparse.Namespace) -> int:
+    """``drainage figures``: draw the paper's figures (model counterparts) as PNGs."""
+    _require("matplotlib", "figures")
+    from .figures import facts_json, make_figures
+    from .stepper import DrainageSolverError
+
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    log = None if args.quiet else print
+    try:
+        fs = make_figures(out, args.only or None, radial_nodes=args.radial_nodes, log=log)
+    except DrainageSolverError as exc:
+        raise CommandError(f"solver failed: {exc}", EXIT_SOLVER_FAILED) from None
+    if args.facts is not None:
+        Path(args.facts).write_text(facts_json(fs.facts) + "\n", encoding="utf-8")
+    if not args.quiet:
+        f = fs.facts
+        for key, label in (("fig3b_wimple_onset_hs35_s", "wimple onset, T = 0.28, hs = 35 nm"),
+                           ("fig3b_wimple_onset_noslip_s", "wimple onset, T = 0.28, no slip"),
+                           ("fig3b_dimple_onset_noslip_s", "dimple onset, half-space, no slip"),
+                           ("fig3b_dimple_onset_hs35_s", "dimple onset, half-space, hs = 35 nm")):
+            if f.get(key) is not None:
+                print(f"  {label}: {f[key]:.2f} s")
+        for key in ("fig6a_T0.3", "fig6a_T1.6"):
+            if key in f:
+                print(f"  Stefan-Reynolds tau ({key[6:]}): {f[key]['tau_s']:.1f} s")
+        print(f"{len(fs.paths)} figure(s) in {out} ({fs.simulation_time:.1f} s of simulation)")
+    return EXIT_OK
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    """``drainage fit``: fit the shifted plane (and optionally E) to measured curves."""
+    from .fitting import (
+        FitError,
+        ModelRunError,
+        fit_curves,
+        parse_initial,
+        plot_fit,
+        read_curve,
+        write_fit_json,
+    )
+    from .units import to_si
+
+    out_dir = Path(args.output) if args.output is not None else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        curves = [read_curve(p) for p in args.data]
+        if args.scenario:
+            if len(args.scenario) not in (1, len(curves)):
+                raise FitError(f"{len(args.scenario)} --scenario options for {len(curves)} "
+                               "data files: give one for all files or one per file")
+            scenarios = [_load(p) for p in args.scenario]
+        else:
+            missing = [c.source for c in curves if c.scenario is None]
+            if missing:
+                raise FitError(f"no scenario for {', '.join(missing)}: give --scenario "
+                               "S.toml (once for all files or once per file)")
+            scenarios = [c.scenario for c in curves]
+        initial = parse_initial(args.initial or [])
+        sigma_gap = to_si(args.sigma_gap, "length", "--sigma-gap")
+        sigma_force = to_si(args.sigma_force, "force", "--sigma-force")
+        for label, value in (("--sigma-gap", sigma_gap), ("--sigma-force", sigma_force)):
+            if not value > 0:
+                raise FitError(f"{label} must be > 0")
+        log = print if args.verbose else None
+        result = fit_curves(curves, scenarios, args.fit or ["shifted_plane"], initial=initial,
+                            radial_nodes=args.radial_nodes, rtol=args.rtol,
+                            use_force=args.use_force, sigma_gap=sigma_gap,
+                            sigma_force=sigma_force, log=log)
+    except ModelRunError as exc:
+        raise CommandError(str(exc), EXIT_SOLVER_FAILED) from None
+    except FitError as exc:
+        raise CommandError(str(exc)) from None
+    written = []
+    if out_dir is not None:
+        written.append(str(write_fit_json(result, out_dir / "fit.json")))
+        written.append(str(plot_fit(result, out_dir / "fit.png")))
+    if not args.quiet:
+        print(result.summary())
+        if written:
+            print("wrote " + ", ".join(written))
+    return EXIT_OK
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``drainage sweep``: run a parameter grid or list on Dask, gather one table."""
+    for module in ("distributed", "xarray", "netCDF4", "tqdm"):
+        _require(module, "sweep")
+    from .sweep import (
+        SchedulerError,
+        load_sweep,
+        run_sweep,
+        summary_text,
+        write_netcdf,
+        write_table,
+    )
+
+    spec = load_sweep(args.sweep)
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    if not args.quiet:
+        print(f"sweep {spec.name!r}: {len(spec.scenarios)} scenarios, swept "
+              f"{', '.join(spec.swept) or 'nothing'}")
+    try:
+        result = run_sweep(spec, workers=args.workers, scheduler=args.scheduler,
+                           progress=False if args.quiet else None)
+    except SchedulerError as exc:
+        raise CommandError(str(exc)) from None
+    paths = [write_table(result, out / "sweep.csv"), write_netcdf(result, out / "sweep.nc")]
+    if not args.quiet:
+        print(summary_text(result))
+        print("wrote " + ", ".join(str(p) for p in paths))
+    return EXIT_SOLVER_FAILED if result.n_failed else EXIT_OK
+
+
+def cmd_build_ssp(args: argparse.Namespace) -> int:
+    """``drainage build-ssp``: pack the SSP systems (building missing FMUs first)."""
+    from .ssp_build import build_ssp
+
+    try:
+        paths = build_ssp(args.output, args.fmu_dir)
+    except RuntimeError as exc:
+        raise CommandError(str(exc).splitlines()[0], EXIT_SOLVER_FAILED) from None
+    if not args.quiet:
+        for path in paths:
+            print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_cosim(args: argparse.Namespace) -> int:
+    """``drainage cosim``: run an SSP system on a co-simulation engine."""
+    from .ssp_run import EngineUnavailable, SystemInputError, read_system, run_system
+    from .units import to_si
+
+    step = to_si(args.step, "time", "--step") if args.step is not None else None
+    if step is not None and not step > 0:
+        raise CommandError(f"--step = {args.step!r} is invalid: must be > 0 s")
+    stop = to_si(args.stop_time, "time", "--stop-time") if args.stop_time is not None else None
+    out_dir = Path(args.output) if args.output is not None else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)  # fail before a long run, not after
+    try:
+        if step is None:
+            step = read_system(args.ssp, args.parameter_set).step_hint or 0.1
+        result = run_system(args.ssp, args.engine, step, args.parameter_set, stop)
+    except (SystemInputError, EngineUnavailable) as exc:
+        raise CommandError(str(exc).splitlines()[0]) from None
+    except Exception as exc:  # EngineError and anything the engine raised
+        raise CommandError(f"co-simulation failed: {str(exc).splitlines()[0]}",
+                           EXIT_SOLVER_FAILED) from None
+    written = []
+    if out_dir is not None:
+        from .output_csv import write_timeseries
+
+        path = out_dir / "timeseries.csv"
+        write_timeseries(result, path)
+        written.append(str(path))
+    if not args.quiet:
+        stop_at = result.motor_stop_time
+        rows = [("system", f"{result.system} (parameter set {result.parameter_set})"),
+                ("engine", f"{result.engine}, communication step "
+                           f"{format_quantity(result.step_size, 's')}"),
+                ("rows", f"{result.time.size}, t = {format_quantity(result.time[0], 's')} .. "
+                         f"{format_quantity(result.time[-1], 's')}"),
+                ("central gap", format_quantity(result.central_gap[-1], "nm")),
+                ("hydrodynamic force", format_quantity(result.hydrodynamic_force[-1], "mN")),
+                ("motor stop", "never" if stop_at is None else
+                 f"reported at t = {format_quantity(stop_at, 's')}"),
+                ("wall time", f"{result.stats.get('wall_time', float('nan')):.3g} s")]
+        width = max(len(label) for label, _ in rows)
+        for label, value in rows:
+            print(f"  {label.ljust(width)}  {value}")
+        if written:
+            print("wrote " + ", ".join(written))
+    return EXIT_OK
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"invalid integer {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    return n
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with one subparser per command."""
     try:
@@ -255,6 +456,99 @@ def build_parser() -> argparse.ArgumentParser:
                       help="output folder (default: build/fmu)")
     fmus.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     fmus.set_defaults(func=cmd_build_fmus)
+
+    from .figures import FIGURES  # light: matplotlib is imported only when drawing
+
+    figs = sub.add_parser("figures", help="draw the paper's figures (model counterparts)",
+                          description="Simulate the cases of Wang & Frechette (2018) Figs. 3a, "
+                                      "3b, 4a, 4b, 5a, 5b, 6a and S4 and write one PNG per "
+                                      "figure to DIR.")
+    figs.add_argument("-o", "--output", metavar="DIR", required=True,
+                      help="directory for the PNGs (created)")
+    figs.add_argument("--only", action="append", choices=list(FIGURES), metavar="NAME",
+                      help="draw only this figure (repeatable): " + ", ".join(FIGURES))
+    figs.add_argument("--radial-nodes", type=_positive_int, metavar="N",
+                      help="radial grid size of every run (default: the scenarios' 200)")
+    figs.add_argument("--facts", metavar="FILE.json",
+                      help="write the measured numbers (onset times, tau, gaps) as JSON")
+    figs.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    figs.set_defaults(func=cmd_figures)
+
+    fit = sub.add_parser("fit", help="fit the shifted plane (and E) to measured curves",
+                         description="Least-squares fit of parameters shared by all data "
+                                     "files (columns time, central_gap, optional "
+                                     "hydrodynamic_force; our timeseries.csv in SI or a CSV "
+                                     "with units in the header such as 'time [s],"
+                                     "central_gap [nm]').")
+    fit.add_argument("data", nargs="+", metavar="DATA.csv", help="measured drainage curves")
+    fit.add_argument("-s", "--scenario", action="append", metavar="S.toml",
+                     help="scenario of the experiment: once for all files or once per file "
+                          "(default: the scenario in a timeseries.csv header)")
+    fit.add_argument("--fit", action="append", choices=["shifted_plane", "youngs_modulus"],
+                     help="parameter to fit (repeatable; default shifted_plane)")
+    fit.add_argument("--initial", action="append", metavar="NAME=VALUE",
+                     help="starting value, e.g. shifted_plane='10 nm' (default: the "
+                          "scenario's value)")
+    fit.add_argument("--use-force", action="store_true",
+                     help="fit the hydrodynamic_force column too")
+    fit.add_argument("--sigma-gap", default="1 nm", metavar="LENGTH",
+                     help="weight of the gap residuals (default 1 nm)")
+    fit.add_argument("--sigma-force", default="1 uN", metavar="FORCE",
+                     help="weight of the force residuals (default 1 uN)")
+    fit.add_argument("--radial-nodes", type=_positive_int, default=120, metavar="N",
+                     help="radial nodes of the inner simulations (default 120)")
+    fit.add_argument("--rtol", type=float, default=1e-6,
+                     help="solver tolerance of the inner simulations (default 1e-6)")
+    fit.add_argument("-o", "--output", metavar="DIR",
+                     help="write DIR/fit.json (SI) and DIR/fit.png")
+    fit.add_argument("-v", "--verbose", action="store_true",
+                     help="print every model evaluation")
+    fit.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    fit.set_defaults(func=cmd_fit)
+
+    sweep = sub.add_parser("sweep", help="run a parameter sweep on Dask",
+                           description="Run the scenarios of SWEEP.toml ([grid] and/or "
+                                       "[[cases]]) in parallel on Dask and write "
+                                       "DIR/sweep.csv and DIR/sweep.nc.")
+    sweep.add_argument("sweep", metavar="SWEEP.toml")
+    sweep.add_argument("-o", "--output", metavar="DIR", required=True)
+    sweep.add_argument("-w", "--workers", type=_positive_int, metavar="N",
+                       help="worker processes of the local cluster (default: CPU count)")
+    sweep.add_argument("--scheduler", metavar="ADDRESS",
+                       help="use a running Dask scheduler, e.g. tcp://host:8786 "
+                            "(instead of a local cluster)")
+    sweep.add_argument("-q", "--quiet", action="store_true",
+                       help="print nothing on success (no progress bar)")
+    sweep.set_defaults(func=cmd_sweep)
+
+    bssp = sub.add_parser("build-ssp", help="pack the SSP systems (.ssp) with the FMUs",
+                          description="Pack ConstantVelocityApproach.ssp and "
+                                      "ConstantForceDrainage.ssp (SSP 1.0, one variant .ssd per "
+                                      "parameter set) into DIR; the FMUs come from --fmu-dir "
+                                      "and are built there if missing.")
+    bssp.add_argument("-o", "--output", metavar="DIR", default="build/ssp",
+                      help="output folder (default: build/ssp)")
+    bssp.add_argument("--fmu-dir", metavar="DIR",
+                      help="folder of the FMUs (default: DIR/../fmu, i.e. build/fmu)")
+    bssp.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    bssp.set_defaults(func=cmd_build_ssp)
+
+    cosim = sub.add_parser("cosim", help="run an SSP system on a co-simulation engine",
+                           description="Run SYSTEM.ssp on libcosim, fmpy or OMSimulator with a "
+                                       "fixed communication step and write DIR/timeseries.csv "
+                                       "(the columns of 'drainage run').")
+    cosim.add_argument("ssp", metavar="SYSTEM.ssp")
+    cosim.add_argument("--engine", choices=("libcosim", "fmpy", "omsimulator"),
+                       default="libcosim", help="co-simulation engine (default: libcosim)")
+    cosim.add_argument("--step", metavar="TIME",
+                       help="communication step, e.g. 0.1s (default: the system's step hint)")
+    cosim.add_argument("--parameter-set", metavar="NAME",
+                       help="variant NAME.ssd of the archive (default: SystemStructure.ssd)")
+    cosim.add_argument("--stop-time", metavar="TIME",
+                       help="end time (default: the DefaultExperiment stop time)")
+    cosim.add_argument("-o", "--output", metavar="DIR", help="write DIR/timeseries.csv (SI)")
+    cosim.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    cosim.set_defaults(func=cmd_cosim)
     return parser
 
 

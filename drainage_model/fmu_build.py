@@ -43,7 +43,7 @@ def build_fmus(output_dir: str | os.PathLike, names: Iterable[str] = FMU_NAMES, 
     ``validate``: run :func:`fmpy.validation.validate_fmu` on each FMU and raise
     ``RuntimeError`` listing the problems if any is found.
     """
-    out = Path(output_dir)
+    out = Path(output_dir).resolve()  # pythonfmu builds with the output as working dir
     out.mkdir(parents=True, exist_ok=True)
     src = Path(source_dir) if source_dir is not None else fmu_source_dir()
     paths = []

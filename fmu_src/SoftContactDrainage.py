@@ -41,6 +41,13 @@ _OUTPUTS = (
     ("contact", "Boolean", None, "true once the minimum gap reached 0 (latched)"),
 )
 
+def _rest_outputs(h0: float) -> dict:
+    """Outputs at rest at the start time: uniform zero pressure, undeformed gap."""
+    return {"central_gap": h0, "hydrodynamic_force": 0.0, "spring_deflection": 0.0,
+            "separation": h0, "minimum_gap": h0, "minimum_gap_radius": 0.0,
+            "central_deformation": 0.0}
+
+
 #: solver state entries whose shape depends on the integrator's current order/LU status
 _VARIABLE_SHAPES = {"solver/J", "solver/LU", "solver/piv", "solver/last_D"}
 
@@ -76,7 +83,18 @@ class SoftContactDrainage(GuardedSlave):
         if name == "contact":
             return lambda: self._contact
         nan = float("nan")
-        return lambda: getattr(self._out, name) if self._out is not None else nan
+
+        def read():
+            if self._out is not None:
+                return getattr(self._out, name)
+            if not self.initialized:
+                # Initialization Mode: the model starts at rest (p = 0, w = 0, D = h0), so the
+                # start-time outputs follow from the parameters alone; masters such as
+                # libcosim read and forward them before the first step.
+                return _rest_outputs(self.param("apparatus.initial_gap"))[name]
+            return nan
+
+        return read
 
     # -- GuardedSlave hooks -----------------------------------------------------------------------
 
