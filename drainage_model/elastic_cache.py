@@ -53,7 +53,6 @@ from .elastic_matrix import (
     _reduced_modulus,
     half_space_matrix,
     layer_correction_matrix,
-    thin_layer_operator,
 )
 from .errors import ParameterError
 
@@ -173,21 +172,11 @@ def cached_influence_matrix(r, *, model: str, youngs_modulus: float, poisson_rat
 
 
 def cached_elastic_matrix_for(scenario, grid) -> np.ndarray:
-    """Drop-in for :func:`drainage_model.stepper.elastic_matrix_for` through the cache
-    (same operator selection: rigid zeros, thin-layer operator, half-space or layered)."""
-    from .stepper import elastic_operator_kind
+    """The scenario's elastic operator through the cache: an alias of
+    :func:`drainage_model.stepper.elastic_matrix_for` (which owns the operator selection)."""
+    from .stepper import elastic_matrix_for
 
-    c = scenario.coating
-    kind = elastic_operator_kind(scenario, grid)
-    if kind == "rigid":
-        return _read_only(np.zeros((grid.n_nodes, grid.n_nodes)))
-    if kind == "thin_layer":  # tridiagonal, O(N^2) to fill: cheaper to rebuild than to cache
-        return _read_only(thin_layer_operator(grid.r, youngs_modulus=c.youngs_modulus,
-                                              poisson_ratio=c.poisson_ratio,
-                                              thickness=c.thickness))
-    return cached_influence_matrix(grid.r, model=kind, youngs_modulus=c.youngs_modulus,
-                                   poisson_ratio=c.poisson_ratio,
-                                   thickness=c.thickness if kind == "layered" else None)
+    return elastic_matrix_for(scenario, grid)
 
 
 def cache_info() -> CacheInfo:

@@ -32,23 +32,28 @@ This module reproduces that scheme on *our* discrete operators, so that the diff
   Sherman-Morrison in O(N)), then ``w = K p`` and ``h_c = h_b + w + s 1``; stop when
   ``max|h_c - h_g| < tol``; otherwise ``w_g <- w_g + omega (w - w_g)``. ``omega`` starts at
   ``initial_mix`` = 0.1 (10 % new) and adapts as in the lab code: ``omega <- 0.9 omega``
-  (and the update is retried from the previous estimate) whenever the residual grows,
-  ``omega <- omega / 0.9`` after 50 consecutive decreasing iterations; ``omega`` is carried
-  over to the next step. (Lagging the spring too, as the MATLAB code does, adds the
-  eigenvalue ``~ -(h0/D)/(beta dt_hat)`` ~ -5e4 for Fig. 4b at 120 s to the iteration; the
-  implicit spring removes it at no cost.) The elastic part of the iteration matrix,
-  ``K L^{-1} A/dt``, has real eigenvalues in ``[-lambda, 0]`` with ``lambda`` ~ 3e3 at the end of
-  Fig. 4b (measured), so any fixed or adaptive under-relaxation needs ``omega < 2/(1 +
-  lambda)`` and ~``1/omega`` iterations per decade of the slow modes: this is the cost the
-  paper's method pays (NUMERICS.md §2.3), and where it exceeds ``max_iter`` the step is
-  accepted unconverged and counted in ``stats["unconverged_steps"]`` (as the MATLAB code
-  stops iterating at 10^4).
+  whenever the update reverses direction (``d_k . d_{k-1} < 0``, ``d = h_c - h_g``: the
+  iterate oscillates), ``omega <- omega / 0.9`` after 50 consecutive non-oscillating
+  iterations; an estimate that leaves the model (``h + h_s <= 0``) is retried from the last
+  admissible one with ``omega / 2``. ``omega`` is carried over to the next step (scaled by
+  ``dt/dt_full`` on a shortened step, since the coupling grows like ``1/dt``); the first
+  estimate is extrapolated linearly from the two previous steps. (Lagging the spring too, as
+  the MATLAB code does, adds the eigenvalue ``~ -(h0/D)/(beta dt_hat)`` ~ -5e4 for Fig. 4b at
+  120 s to the iteration; the implicit spring removes it at no cost.) The elastic part of the
+  iteration matrix, ``K L^{-1} A/dt``, has real eigenvalues in ``[-lambda, 0]`` with
+  ``lambda`` ~ 3e3 at the end of Fig. 4b (measured), so any fixed or adaptive
+  under-relaxation needs ``omega < 2/(1 + lambda)`` and ~``1/omega`` iterations per decade of
+  the slow modes: this is the cost the paper's method pays (NUMERICS.md §2.3); measured on
+  Fig. 4b, 500 nodes: 35 898 iterations in 566 steps (max 340 per step). Where a step
+  exceeds ``max_iter`` it is accepted unconverged and counted in
+  ``stats["unconverged_steps"]`` (as the MATLAB code stops iterating at 10^4). Cost per
+  iteration: one O(N^2) matvec ``K p`` and an O(N) tridiagonal solve.
 
   ``"coupled"`` -- a coupled linear solve inside the iteration (Picard on the mobility only,
   "lagged h^3" as in Bertin's code): given ``h_m``, solve the dense system
   ``(diag(A/dt) C - L(h_m)) p = (A/dt)(h^n - h_b)`` (``C = K + k^{-1} 1 W^T``, one LU) and
-  set ``h_m <- h(p)`` until ``max|Delta h| < tol``. Robust (3-6 iterations per step) but
-  O(N^3) per iteration.
+  set ``h_m <- h(p)`` until ``max|Delta h| < tol``. Robust (2-3 iterations per step, measured)
+  but O(N^3) per iteration.
 
   a float ``omega`` in (0, 1] -- plain (``1.0``) or fixed under-relaxed fixed-point iteration,
   as "adaptive" without the adaptation (plain iteration diverges at strong coupling).
@@ -70,7 +75,8 @@ import math
 import time as _time
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve, solve_banded
+from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg.lapack import dgtsv as _gtsv
 from scipy.optimize import brentq
 
 from .elastic_cache import cached_elastic_matrix_for
@@ -98,7 +104,23 @@ class PicardSolver(DrainageSolver):
             grid = uniform_grid(scenario.outer_radius, int(n_nodes) - 1)
         if elastic_matrix is None:
             elastic_matrix = cached_elastic_matrix_for(scenario, grid)
+        ap, fl, nm, pr = scenario.apparatus, scenario.fluid, scenario.numerics, scenario.protocol
+        self._pm_V = float(pr.drive_velocity)  # motor: X_m = x_seg + V_eff (t - t_seg)
+        self._pm_stopped = False
+        self._pm_t_seg = 0.0
+        self._pm_x_seg = 0.0
+        # the base class provides the discrete model (grid, K, W, C_full, lub, gap,
+        # outputs_at, profile_at); everything this scheme needs beyond that is set here
         super().__init__(scenario, grid=grid, elastic_matrix=elastic_matrix)
+        self.n = self.grid.n_nodes - 1
+        self.A = self.grid.volumes[:self.n]
+        self.C = self.C_full[:self.n]
+        self.h0 = ap.initial_gap
+        self.base_gap = self.h0 + self.grid.r**2 / (2.0 * scenario.geometry.sphere_radius)
+        self.hs = fl.shifted_plane
+        self.inv_k = 0.0 if math.isinf(ap.spring_constant) else 1.0 / ap.spring_constant
+        self.contact_gap = 0.0 if self.hs > 0 else nm.atol
+        self.on_contact = nm.on_contact
         if isinstance(relaxation, str):
             if relaxation not in ("adaptive", "coupled"):
                 raise ValueError(f"relaxation = {relaxation!r}: use 'adaptive', 'coupled' "
@@ -113,16 +135,23 @@ class PicardSolver(DrainageSolver):
             self._omega = omega
         if not 0.0 < initial_mix <= 1.0:
             raise ValueError(f"initial_mix = {initial_mix!r} must be in (0, 1]")
-        V = abs(self._V)
         if not dt_hat > 0:
             raise ValueError(f"dt_hat = {dt_hat!r} must be > 0")
-        tau = self.h0 / V if V > 0 else scenario.protocol.end_time / 1000.0 / dt_hat
+        V = abs(self._pm_V)
+        tau = self.h0 / V if V > 0 else pr.end_time / 1000.0 / dt_hat
         self.dt = float(dt_hat) * tau
         self.dt_hat = float(dt_hat)
         self.tol = float(tol)
         self.max_iter = int(max_iter)
+        self.t = 0.0
         self.Kf = np.ascontiguousarray(self.K)  # (N+1, n): w at all nodes from the unknowns
-        self._p = self._D[0].copy()  # p = 0 from rest (or the algebraic rigid pressure)
+        self._G12 = self.lub.G / (12.0 * self.lub.mobility.viscosity)
+        # from rest: p = 0, except a rigid wall on an infinitely stiff spring, whose pressure
+        # follows the motor instantly (L(h) p = -A V)
+        self._p = np.zeros(self.n)
+        if scenario.coating.model == "rigid" and self.inv_k == 0.0 and self._pm_V != 0.0:
+            self._p = self._reynolds_with_spring(self.gap(0.0, self._p), -self.A * self._pm_V,
+                                                 self.dt)
         self._p_prev = None  # p^{n-1} and the step that led to p^n (extrapolated guess)
         self._dt_prev = None
         self.stats = dict(steps=0, rejected_steps=0, iterations=0, max_step_iterations=0,
@@ -135,27 +164,39 @@ class PicardSolver(DrainageSolver):
     def pressure(self) -> np.ndarray:
         return self._p.copy()
 
+    @property
+    def drive_velocity(self) -> float:
+        return self._pm_V
+
+    @property
+    def motor_stopped(self) -> bool:
+        return self._pm_stopped
+
     def _v_eff(self) -> float:
-        return 0.0 if self._stopped else self._V
+        return 0.0 if self._pm_stopped else self._pm_V
+
+    def motor_position(self, t: float) -> float:
+        """Motor displacement ``X_m(t)`` (piecewise linear, positive = approach)."""
+        return self._pm_x_seg + self._v_eff() * (t - self._pm_t_seg)
 
     def set_motor_stop(self, stopped: bool) -> None:
         stopped = bool(stopped)
-        if stopped == self._stopped:
+        if stopped == self._pm_stopped:
             return
-        self._x_seg = self.motor_position(self.t)
-        self._t_seg = self.t
-        self._stopped = stopped
+        self._pm_x_seg = self.motor_position(self.t)
+        self._pm_t_seg = self.t
+        self._pm_stopped = stopped
         self._p_prev = None  # velocity jump: do not extrapolate across it
 
     def set_drive_velocity(self, v: float) -> None:
         v = float(v)
         if not math.isfinite(v):
             raise ValueError(f"drive_velocity = {v} m/s is invalid: must be finite")
-        if v == self._V:
+        if v == self._pm_V:
             return
-        self._x_seg = self.motor_position(self.t)
-        self._t_seg = self.t
-        self._V = v
+        self._pm_x_seg = self.motor_position(self.t)
+        self._pm_t_seg = self.t
+        self._pm_V = v
         self._p_prev = None
 
     def get_state(self):  # pragma: no cover - not offered by this method
@@ -165,9 +206,18 @@ class PicardSolver(DrainageSolver):
         raise NotImplementedError("PicardSolver has no serialisable state")
 
     # ------------------------------------------------------------------ one step
+    def _conductances(self, h: np.ndarray) -> np.ndarray:
+        """Face conductances ``G m(h_f)`` of :class:`LubricationOperator` (no-slip fast path:
+        the same arithmetic without the derivative)."""
+        mob = self.lub.mobility
+        if mob.slip_length != 0.0:
+            return self.lub.face_coefficients(h)[0]
+        H = 0.5 * (h[:-1] + h[1:]) - self.lub.face_shift + mob.shifted_plane
+        return self._G12 * (H * H * H)
+
     def _tridiagonal(self, h: np.ndarray) -> np.ndarray:
         """Banded storage of ``L(h)`` (face mobilities of ``h``)."""
-        cond, _ = self.lub.face_coefficients(h)
+        cond = self._conductances(h)
         n = self.n
         ab = np.empty((3, n))
         ab[0, 0] = 0.0
@@ -179,14 +229,25 @@ class PicardSolver(DrainageSolver):
         return ab
 
     def _reynolds_with_spring(self, h_mob: np.ndarray, b: np.ndarray, dt: float) -> np.ndarray:
-        """Solve ``L(h_mob) p - (A/(k dt)) 1 W^T p = b`` (tridiagonal + rank one)."""
-        ab = self._tridiagonal(h_mob)
+        """Solve ``L(h_mob) p - (A/(k dt)) 1 W^T p = b`` (tridiagonal + rank one, LAPACK
+        gtsv; Sherman-Morrison for the spring column)."""
+        cond = self._conductances(h_mob)
+        off = cond[:-1]
+        diag = -cond
+        diag[1:] -= off
         if self.inv_k == 0.0:
-            return solve_banded((1, 1), ab, b, check_finite=False)
-        u = self.A * (self.inv_k / dt)
-        yz = solve_banded((1, 1), ab, np.column_stack((b, u)), check_finite=False)
-        y, z = yz[:, 0], yz[:, 1]
-        return y + z * (self.W @ y) / (1.0 - self.W @ z)
+            rhs = b[:, None]
+        else:
+            rhs = np.empty((self.n, 2), order="F")
+            rhs[:, 0] = b
+            rhs[:, 1] = self.A * (self.inv_k / dt)
+        _, _, _, x, info = _gtsv(off, diag, off.copy(), rhs, overwrite_b=True)
+        if info != 0:
+            raise DrainageSolverError(f"picard: singular Reynolds matrix (gtsv info {info})")
+        if self.inv_k == 0.0:
+            return x[:, 0]
+        y, z = x[:, 0], x[:, 1]
+        return y + z * ((self.W @ y) / (1.0 - self.W @ z))
 
     def _guess(self, dt: float) -> np.ndarray:
         p = self._p
@@ -201,14 +262,17 @@ class PicardSolver(DrainageSolver):
         s_g = self.inv_k * float(self.W @ p_guess)
         A_dt = self.A / dt
         adaptive = self.relaxation == "adaptive"
-        omega = self._omega
-        best = None  # (w_g, s_g, w_c, s_c, res) of the last estimate whose residual fell
-        res_prev = math.inf
+        # the coupling K L^-1 A/dt scales like 1/dt: a shortened step (landing on the motor
+        # stop or the end time) starts from the carried mix scaled by dt/dt_full
+        scale = min(1.0, dt / self.dt) if adaptive else 1.0
+        omega = self._omega * scale
+        best = None  # (w_g, s_g, w_c, s_c) of the last admissible estimate
+        d_prev = None
         quiet = 0
         res = math.inf
         p = p_guess
         it = 0
-        for it in range(1, self.max_iter + 1):
+        for it in range(1, self.max_iter + 1):  # noqa: B007 (the count is returned)
             h_g = hb + w_g + s_g
             ok = bool(np.all(h_g + self.hs > 0))
             if ok:
@@ -216,34 +280,39 @@ class PicardSolver(DrainageSolver):
                     p = self._reynolds_with_spring(h_g, A_dt * (hb + w_g - h_old)[:-1], dt)
                     w_c = self.Kf @ p
                     s_c = self.inv_k * float(self.W @ p)
-                    res = float(np.max(np.abs(w_c + s_c - w_g - s_g)))
+                    d = w_c + s_c - w_g - s_g  # h_calc - h_estimate
+                    res = float(np.max(np.abs(d)))
                 ok = math.isfinite(res)
             if ok and res < self.tol:
                 break
-            if adaptive and best is not None and (not ok or res > res_prev):
-                # the residual grew (oscillation / divergence): damp more and redo the
-                # update from the previous estimate
-                omega *= _DAMP
-                quiet = 0
-                w_b, s_b, w_cb, s_cb, _ = best
+            if not ok:
+                if not adaptive or best is None:
+                    raise DrainageSolverError(
+                        f"picard: the gap estimate at t = {t_new:.6g} s left the model "
+                        f"(h + h_s <= 0 or non-finite; relaxation {self.relaxation}, "
+                        f"mix {omega:.3g})")
+                # diverged out of the model: back to the last admissible estimate, damp hard
+                omega *= 0.5
+                w_b, s_b, w_cb, s_cb = best
                 w_g = w_b + omega * (w_cb - w_b)
                 s_g = s_cb
+                d_prev = None
                 continue
-            if not ok:
-                raise DrainageSolverError(
-                    f"picard: the gap estimate at t = {t_new:.6g} s left the model "
-                    f"(h + h_s <= 0 or non-finite; relaxation {self.relaxation}, "
-                    f"mix {omega:.3g})")
-            best = (w_g, s_g, w_c, s_c, res)
-            res_prev = res
+            best = (w_g, s_g, w_c, s_c)
             if adaptive:
-                quiet += 1
-                if quiet > _QUIET_ITERATIONS:
-                    omega = min(1.0, omega / _DAMP)
+                if d_prev is not None and float(d @ d_prev) < 0.0:
+                    # the update reversed direction (oscillation): more damping
+                    omega *= _DAMP
                     quiet = 0
+                else:
+                    quiet += 1
+                    if quiet > _QUIET_ITERATIONS:
+                        omega = min(1.0, omega / _DAMP)
+                        quiet = 0
+                d_prev = d
             w_g = w_g + omega * (w_c - w_g)
             s_g = s_c
-        self._omega = omega
+        self._omega = min(1.0, omega / scale) if adaptive else omega
         return p, it, res
 
     def _solve_coupled(self, t_new: float, dt: float, h_old: np.ndarray, p_guess: np.ndarray):
@@ -255,7 +324,7 @@ class PicardSolver(DrainageSolver):
         res = math.inf
         p = p_guess
         it = 0
-        for it in range(1, self.max_iter + 1):
+        for it in range(1, self.max_iter + 1):  # noqa: B007 (the count is returned)
             if not np.all(h_m + self.hs > 0):
                 raise DrainageSolverError(
                     f"picard: the estimated gap at t = {t_new:.6g} s is not admissible")

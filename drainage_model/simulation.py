@@ -72,12 +72,31 @@ def output_times(end_time: float, interval: float) -> np.ndarray:
 
 def simulate(scenario, *, progress: Callable[[float, float], None] | None = None,
              track_shape: bool = False, solver: DrainageSolver | None = None,
-             min_dimple_depth: float = 1e-12) -> Result:
+             min_dimple_depth: float = 1e-12, method: str = "ndf", shortcuts: bool = True,
+             **method_options) -> Result:
     """Run ``scenario`` (a :class:`~drainage_model.parameters.Scenario`) and return a Result.
 
     ``track_shape=True`` also classifies the profile at every output time
     (``result.shape_classes``); otherwise only the profile times and the final state are.
+    ``method="ndf"`` (default) is the adaptive solver of drainage_model.stepper;
+    ``method="picard"`` the paper's own fixed-step fixed-point scheme
+    (drainage_model.picard_scheme; ``method_options`` go to it). With ``shortcuts`` a rigid
+    wall runs as the exact scalar ODE of drainage_model.rigid_shortcut (same Result) instead
+    of the N-node finite-volume model.
     """
+    if method == "picard":
+        from .picard_scheme import simulate_picard
+
+        return simulate_picard(scenario, progress=progress, track_shape=track_shape,
+                               **method_options)
+    if method != "ndf":
+        raise ValueError(f"method = {method!r} is invalid: must be 'ndf' or 'picard'")
+    if method_options:
+        raise TypeError(f"unexpected options for method 'ndf': {sorted(method_options)}")
+    if solver is None and shortcuts and scenario.coating.model == "rigid":
+        from .rigid_shortcut import simulate_rigid_scalar
+
+        return simulate_rigid_scalar(scenario, track_shape=track_shape)
     pr = scenario.protocol
     wall0 = _time.perf_counter()
     sol = solver if solver is not None else DrainageSolver(scenario)

@@ -115,19 +115,21 @@ def elastic_operator_kind(scenario, grid: RadialGrid) -> str:
 
 
 def elastic_matrix_for(scenario, grid: RadialGrid) -> np.ndarray:
-    """Dense influence matrix ``w = K p`` on the grid nodes (zeros for a rigid wall)."""
-    from .elastic_matrix import build_influence_matrix, thin_layer_operator
+    """Dense influence matrix ``w = K p`` on the grid nodes (zeros for a rigid wall), read-only;
+    full matrices come from the in-process cache (drainage_model.elastic_cache)."""
+    from .elastic_cache import cached_influence_matrix
+    from .elastic_matrix import thin_layer_operator
 
     c = scenario.coating
     kind = elastic_operator_kind(scenario, grid)
     if kind == "rigid":
         return np.zeros((grid.n_nodes, grid.n_nodes))
-    if kind == "thin_layer":
+    if kind == "thin_layer":  # tridiagonal: cheaper to rebuild than to cache
         return thin_layer_operator(grid.r, youngs_modulus=c.youngs_modulus,
                                    poisson_ratio=c.poisson_ratio, thickness=c.thickness)
-    return build_influence_matrix(grid.r, model=kind, youngs_modulus=c.youngs_modulus,
-                                  poisson_ratio=c.poisson_ratio,
-                                  thickness=c.thickness if kind == "layered" else None)
+    return cached_influence_matrix(grid.r, model=kind, youngs_modulus=c.youngs_modulus,
+                                   poisson_ratio=c.poisson_ratio,
+                                   thickness=c.thickness if kind == "layered" else None)
 
 
 class DrainageSolver:
@@ -237,6 +239,19 @@ class DrainageSolver:
         J /= self.A[:, None]
         self.stats["njev"] += 1
         return J
+
+    def _fresh_jacobian(self, t: float, p: np.ndarray) -> bool:
+        """Jacobian at the trial point (LU invalidated); False (and no Jacobian kept) when the
+        point left the model (h + hs <= 0 makes it NaN): the caller then shrinks the step."""
+        J = self._jacobian(t, p)
+        self._LU = None
+        if not np.all(np.isfinite(J)):
+            self._J = None
+            self._jac_current = False
+            return False
+        self._J = J
+        self._jac_current = True
+        return True
 
     def _algebraic_pressure(self, t: float) -> np.ndarray:
         """Rigid wall, infinitely stiff spring: ``L(h(t)) p = -A V`` (no dynamics in p)."""
@@ -375,19 +390,16 @@ class DrainageSolver:
             converged = False
             while not converged:
                 if self._J is None:
-                    self._J = self._jacobian(t_new, y_pred)
-                    self._jac_current = True
+                    if not self._fresh_jacobian(t_new, y_pred):
+                        break
                 if self._LU is None or not (LU_REUSE_MIN < c / self._c_LU < LU_REUSE_MAX):
                     self._LU = lu_factor(self.C - c * self._J, check_finite=False)
                     self._c_LU = c
                     self.stats["lu_decompositions"] += 1
                 converged, n_iter, y_new, d = self._newton(t_new, y_pred, c, psi, scale)
                 if not converged:
-                    if self._jac_current:
+                    if self._jac_current or not self._fresh_jacobian(t_new, y_pred):
                         break
-                    self._J = self._jacobian(t_new, y_pred)
-                    self._jac_current = True
-                    self._LU = None
             if not converged:
                 factor = 0.5
                 h_abs *= factor
@@ -490,17 +502,7 @@ class DrainageSolver:
         if self.terminated:
             return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
         if self.algebraic:
-            while j < te.size and te[j] <= t_end:
-                out_t.append(te[j])
-                out_p.append(self._algebraic_or_contact(te[j]))
-                j += 1
-                if self.terminated:
-                    break
-            if not self.terminated:
-                self._D[0] = self._algebraic_or_contact(t_end)
-                if not self.terminated:
-                    self.t = t_end
-            return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
+            return self._integrate_algebraic(t_end, te, j, out_t, out_p)
         while self.t < t_end:
             if self.stats["steps"] >= self.max_steps:
                 raise DrainageSolverError(
@@ -518,20 +520,29 @@ class DrainageSolver:
                 break
         return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
 
-    def _algebraic_or_contact(self, t: float) -> np.ndarray:
-        # prescribed rigid motion: contact when the undeformed gap reaches zero
-        hmin0 = self.h0 - self.motor_position(t)
-        if self.contact is None and hmin0 <= 0.0:
-            v = self._v_eff()
-            t_c = self._t_seg + (self.h0 - self._x_seg) / v
+    def _integrate_algebraic(self, t_end, te, j, out_t, out_p):
+        """Rigid wall, k = inf: D = h0 - X_m(t) is prescribed and p follows algebraically.
+
+        Contact is when D reaches ``contact_gap`` (0, or atol without a shifted plane), at
+        ``t_c = t_seg + (h0 - x_seg - contact_gap)/V``; with ``on_contact = "stop"`` no output
+        lies beyond it and the solver stops there."""
+        v = self._v_eff()
+        t_c = math.inf
+        if self.contact is None and v > 0:
+            t_c = self._t_seg + (self.h0 - self._x_seg - self.contact_gap) / v
+            t_c = max(t_c, self.t)
+        stop = self.on_contact == "stop" and t_c <= t_end
+        t_last = t_c if stop else t_end
+        while j < te.size and te[j] <= t_last:
+            out_t.append(te[j])
+            out_p.append(self._algebraic_pressure(te[j]))
+            j += 1
+        if t_c <= t_end:
             self.contact = ContactEvent(time=t_c, radius=0.0)
-            if self.on_contact == "stop":
-                self.t = t_c
-                self.terminated = True
-                if self.hs > 0:
-                    return self._algebraic_pressure(t_c)
-                return np.full(self.n, np.inf)
-        return self._algebraic_pressure(t)
+        self._D[0] = self._algebraic_pressure(t_last)
+        self.t = t_last
+        self.terminated = stop
+        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
 
     def advance_to(self, t: float) -> None:
         """Integrate to exactly ``t`` (or to a terminal contact event before it)."""

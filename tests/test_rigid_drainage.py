@@ -1,5 +1,8 @@
 """Rigid sphere on a spring (Reynolds 1886 + eq. 6): the discrete solver against exact results.
 
+These tests exercise the N-node finite-volume solver (``shortcuts=False``); by default
+``simulate`` runs a rigid wall as the exact scalar ODE (tested in tests/test_shortcuts.py).
+
 References: drainage_model.rigid_reference (VERIFICATION.md §3.1), whose finite-disk law is
 the exact solution of the continuous model with p = 0 at r_max, integrated to 1e-12.
 """
@@ -40,7 +43,7 @@ def rigid(*, nodes=200, rtol=1e-8, atol=1e-15, hs=0.0, k=165.3, end=50.0, r_max=
 
 
 def separation_error(s):
-    res = simulate(s)
+    res = simulate(s, shortcuts=False)
     k = s.apparatus.spring_constant
     D_ref, F_ref = rigid_spring_finite_disk(res.time, R=R, viscosity=ETA, k=k, h0=H0, V=V,
                                             hs=s.fluid.shifted_plane)
@@ -69,10 +72,10 @@ def test_rigid_spring_grid_convergence_is_second_order():
 def test_rigid_spring_time_error_follows_rtol():
     # At a fixed grid the difference between rtol = 1e-5 and 1e-9 runs is the time error;
     # it must shrink with rtol (adaptive error control works) and stay near the tolerance.
-    ref = simulate(rigid(rtol=1e-10)).separation
+    ref = simulate(rigid(rtol=1e-10), shortcuts=False).separation
     e = {}
     for rtol in (1e-4, 1e-6, 1e-8):
-        e[rtol] = np.max(np.abs(simulate(rigid(rtol=rtol)).separation / ref - 1))
+        e[rtol] = np.max(np.abs(simulate(rigid(rtol=rtol), shortcuts=False).separation / ref - 1))
     assert e[1e-4] > e[1e-6] > e[1e-8]
     # local-error control is not global: allow a factor 30 between rtol and the global error
     for rtol, err in e.items():
@@ -82,7 +85,7 @@ def test_rigid_spring_time_error_follows_rtol():
 def test_prescribed_motion_force_is_exact_finite_disk_law():
     # k = inf: D = h0 - V t, F = 6 pi eta R^2 V g(D) (a purely algebraic problem)
     s = rigid(k=math.inf, end=25.0, nodes=400)
-    res = simulate(s)
+    res = simulate(s, shortcuts=False)
     D = H0 - V * res.time
     F_ref = 6 * math.pi * ETA * R**2 * V * finite_disk_factor(D, R=R, r_max=0.1 * R)
     assert np.allclose(res.separation, D, rtol=1e-13)
@@ -104,7 +107,7 @@ def test_large_domain_matches_infinite_film_closed_form():
     k = spring_beta(1.0, H0, ETA, R, V)
     k = 0.5 / k  # beta = 0.5
     s = rigid(k=k, r_max=R, end=3 * H0 / V, nodes=300)
-    res = simulate(s)
+    res = simulate(s, shortcuts=False)
     D_hat = rigid_spring_dimensionless(res.time * V / H0, 0.5)
     assert np.max(np.abs(res.separation / H0 - D_hat)) < 1e-3
 
@@ -129,7 +132,7 @@ def test_contact_in_finite_time_with_shifted_plane():
     k = 5.0 / spring_beta(1.0, H0, ETA, R, V)
     hs = 0.05 * H0
     s = rigid(k=k, hs=hs, end=2.0 * H0 / V)
-    res = simulate(s)
+    res = simulate(s, shortcuts=False)
     assert res.contact is not None
     assert res.contact.radius == 0.0
     # reference: the finite-disk ODE crosses D = 0
@@ -146,7 +149,7 @@ def test_contact_in_finite_time_with_shifted_plane():
 def test_contact_continue_keeps_gap_above_minus_hs():
     k = 5.0 / spring_beta(1.0, H0, ETA, R, V)
     hs = 0.05 * H0
-    res = simulate(rigid(k=k, hs=hs, end=2.0 * H0 / V, on_contact="continue"))
+    res = simulate(rigid(k=k, hs=hs, end=2.0 * H0 / V, on_contact="continue"), shortcuts=False)
     assert res.contact is not None
     assert res.time[-1] == pytest.approx(2.0 * H0 / V)
     assert np.all(res.minimum_gap > -hs)

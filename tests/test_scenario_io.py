@@ -44,7 +44,8 @@ from drainage_model.scenario_io import (
 from drainage_model.units import format_quantity, to_si
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-EXAMPLE_FILES = sorted(EXAMPLES.glob("*.toml"))
+# scenario files only (sweep_*.toml are sweep definitions, see drainage_model.sweep)
+EXAMPLE_FILES = sorted(p for p in EXAMPLES.glob("*.toml") if not p.name.startswith("sweep_"))
 
 
 def write(tmp_path: Path, text: str, name: str = "case.toml") -> Path:

@@ -13,7 +13,8 @@ thin-layer operator w = delta p/M - B delta^3 lap p (VERIFICATION.md §3.4), so 
 operator explicitly (the full X kernel differs from it by ~43 (delta/c)^2 at nu = 1/2; its thin
 limits are tested statically in tests/test_elastic_matrix.py). Each coefficient is extrapolated
 to zero compliance from runs at compliance kappa and 2 kappa (c = 2 c(kappa) - c(2 kappa),
-removing the O(kappa^2) term, as in VERIFICATION.md §3.2). The outer radius is large (r_max = 120 sqrt(R h)), since O(kappa)
+removing the O(kappa^2) term, as in VERIFICATION.md §3.2). The outer radius is large
+(r_max = 120 sqrt(R h)), since O(kappa)
 corrections are sensitive to truncation (NUMERICS.md §2.3). Each constant is asserted within 1 %.
 """
 
