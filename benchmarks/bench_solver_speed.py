@@ -57,8 +57,9 @@ def main(argv=None) -> None:
     machine = platform.processor() or platform.machine()
     print(f"machine: {machine}, python {platform.python_version()}")
     print(f"default scenario (Fig. 4b, {st['radial_nodes']} nodes, rtol {args.rtol:g}): "
-          f"wall {min(walls):.3f} s (min of {args.repeat}; setup incl. elastic matrix "
-          f"{min(setups):.3f} s)")
+          f"wall {min(walls):.3f} s warm (min of {args.repeat}; elastic matrix from the "
+          f"in-process cache), {walls[0]:.3f} s cold (first run, matrix build "
+          f"{setups[0]:.3f} s)")
     print(f"  steps {st['steps']}, rejected {st['rejected_steps']}, Newton iterations "
           f"{st['newton_iterations']}, LU {st['lu_decompositions']}, Jacobians {st['njev']}")
     print(f"  max |central gap error| {eh * 1e9:.4f} nm, max force error {ef:.2e} of max F "

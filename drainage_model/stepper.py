@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg.lapack import dgetrf, dgetrs
 from scipy.optimize import brentq
 
 from . import bdf_tables as bt
@@ -51,6 +51,21 @@ LU_REUSE_MIN, LU_REUSE_MAX = 0.6, 1.0 / 0.6
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 STATE_VERSION = 1
+
+
+def _lu_factor(a: np.ndarray):
+    """LAPACK getrf without scipy's wrapper checks (they cost ~20 % of a run at N ~ 200)."""
+    lu, piv, info = dgetrf(a, overwrite_a=True)
+    if info < 0:
+        raise ValueError(f"dgetrf: illegal argument {-info}")
+    return lu, piv  # info > 0 (exactly singular): Newton fails and the step is reduced
+
+
+def _lu_solve(lu_piv, b: np.ndarray) -> np.ndarray:
+    x, info = dgetrs(lu_piv[0], lu_piv[1], b)
+    if info != 0:
+        raise ValueError(f"dgetrs: illegal argument {-info}")
+    return x
 
 
 class DrainageSolverError(RuntimeError):
@@ -335,7 +350,7 @@ class DrainageSolver:
                 f = self._rhs(t_new, y)
             if not np.all(np.isfinite(f)):
                 break
-            dy = lu_solve(self._LU, c * f - Cpsi - Cd, check_finite=False)
+            dy = _lu_solve(self._LU, c * f - Cpsi - Cd)
             if c != self._c_LU:
                 dy *= 2.0 / (1.0 + self._c_LU / c)
             Cdy_full = self.C_full @ dy
@@ -393,7 +408,7 @@ class DrainageSolver:
                     if not self._fresh_jacobian(t_new, y_pred):
                         break
                 if self._LU is None or not (LU_REUSE_MIN < c / self._c_LU < LU_REUSE_MAX):
-                    self._LU = lu_factor(self.C - c * self._J, check_finite=False)
+                    self._LU = _lu_factor(self.C - c * self._J)
                     self._c_LU = c
                     self.stats["lu_decompositions"] += 1
                 converged, n_iter, y_new, d = self._newton(t_new, y_pred, c, psi, scale)
