@@ -35,7 +35,6 @@ import dataclasses as dc
 import json
 import math
 import os
-import shutil
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -294,7 +293,8 @@ def fig3a(runs: Runs, facts: dict):
     t_on = onset_time(res.profiles)
     facts["fig3a_wimple_onset_s"] = t_on
     t_end = s.protocol.end_time
-    times = [t_on + 1.0] + list(np.linspace(t_on + 1.0, t_end, 5)[1:]) if t_on else [t_end]
+    t_first = t_end - 20.0 if t_on is None else t_on + 1.0
+    times = list(np.linspace(t_first, t_end, 5))
     times = [round(t / ONSET_DT) * ONSET_DT for t in times]
     facts["fig3a_times_s"] = times
     fig = _new_figure((6.4, 6.0))
@@ -317,8 +317,9 @@ def fig3a(runs: Runs, facts: dict):
     top.set_ylim(y_lo - 0.05 * (y_hi - y_lo), y_hi)
     top.set_xlim(0.0, 0.85)
     top.set_ylabel(r"$\hat h = h/h_0$")
+    onset = "no wimple" if t_on is None else f"onset {t_on:.2f} s"
     top.set_title(f"Fig. 3a (model): wimple, T = {s.dimensionless().T:.2f}, $h_s$ = 35 nm "
-                  f"(onset {t_on:.2f} s)", fontsize=10)
+                  f"({onset})", fontsize=10)
     top.legend(fontsize=8, title="o: $r_{d1}$ (trough)   ^: $r_{d2}$ (ridge)",
                title_fontsize=8)
     top.grid(alpha=0.3)
@@ -590,11 +591,10 @@ class FigureSet:
 
 
 def make_figures(output: PathLike, names: Sequence[str] | None = None, *,
-                 radial_nodes: int | None = None, copy_to: PathLike | None = None,
+                 radial_nodes: int | None = None,
                  log: Callable[[str], None] | None = None) -> FigureSet:
     """Draw the figures ``names`` (default: all of :data:`FIGURES`) into ``output/<name>.png``
-    (the directory is created); optionally copy the PNGs to ``copy_to`` as well.
-    ``radial_nodes`` overrides the scenarios' grid size."""
+    (the directory is created). ``radial_nodes`` overrides the scenarios' grid size."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -615,11 +615,6 @@ def make_figures(output: PathLike, names: Sequence[str] | None = None, *,
         paths.append(path)
         if log is not None:
             log(f"wrote {path} ({path.stat().st_size / 1e3:.0f} kB)")
-    if copy_to is not None:
-        dest = Path(copy_to)
-        dest.mkdir(parents=True, exist_ok=True)
-        for path in paths:
-            shutil.copy2(path, dest / path.name)
     return FigureSet(paths, facts, runs.wall_time)
 
 

@@ -113,6 +113,8 @@ def _number(
     x = float(value)
     if math.isnan(x):
         raise ParameterError(name, x, valid, requirement="must be a number, not NaN", unit=unit)
+    if math.isinf(lo) and x == lo:
+        raise ParameterError(name, x, valid, requirement="must be finite" + suffix, unit=unit)
     if x < lo or (x == lo and not lo_incl):
         op = ">=" if lo_incl else ">"
         raise ParameterError(

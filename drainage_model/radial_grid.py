@@ -39,7 +39,10 @@ class RadialGrid:
         # consistent with the finite-volume Reynolds operator (its error on the rigid drainage
         # force was 4x smaller than that of the piecewise-linear (hat) rule; both O(dr^2)).
         w = volumes.copy()
-        w[-1] = 0.0  # p(r_max) = 0
+        # The last unknown's volume reaches the face next to r_max, where p -> 0: its share is
+        # dropped (an O(dr^2) quadrature choice, consistent with p = 0 at r_max). Changing it
+        # moves F by ~1e-7 relative but makes contact runs round-off sensitive at that level.
+        w[-1] = 0.0
         object.__setattr__(self, "r", r)
         object.__setattr__(self, "faces", faces)
         object.__setattr__(self, "volumes", volumes)

@@ -72,7 +72,7 @@ def output_times(end_time: float, interval: float) -> np.ndarray:
 
 def simulate(scenario, *, progress: Callable[[float, float], None] | None = None,
              track_shape: bool = False, solver: DrainageSolver | None = None,
-             min_dimple_depth: float = 1e-12, method: str = "ndf", shortcuts: bool = True,
+             min_dimple_depth: float = 1e-12, method: str = "ndf", shortcuts: bool = False,
              **method_options) -> Result:
     """Run ``scenario`` (a :class:`~drainage_model.parameters.Scenario`) and return a Result.
 
@@ -80,9 +80,10 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     (``result.shape_classes``); otherwise only the profile times and the final state are.
     ``method="ndf"`` (default) is the adaptive solver of drainage_model.stepper;
     ``method="picard"`` the paper's own fixed-step fixed-point scheme
-    (drainage_model.picard_scheme; ``method_options`` go to it). With ``shortcuts`` a rigid
-    wall runs as the exact scalar ODE of drainage_model.rigid_shortcut (same Result) instead
-    of the N-node finite-volume model.
+    (drainage_model.picard_scheme; ``method_options`` go to it). With ``shortcuts=True`` a
+    rigid wall runs as the exact scalar ODE of drainage_model.rigid_shortcut (same Result,
+    15-30 ms) instead of the N-node finite-volume model (opt-in: its LSODA step sequence is
+    not exactly scale invariant, see tests/stress/test_invariance.py).
     """
     if method == "picard":
         from .picard_scheme import simulate_picard

@@ -286,6 +286,10 @@ class DrainageSolver:
     def _h_scale(self, h: np.ndarray) -> np.ndarray:
         return self.atol + self.rtol * np.maximum(h + self.hs, 0.0)
 
+    def _error_norm(self, e: np.ndarray, h_scale: np.ndarray) -> float:
+        """Max norm of a pressure-space error ``e`` mapped onto the gap (err h = C e)."""
+        return float(np.max(np.abs(self.C_full @ e) / h_scale))
+
     # ------------------------------------------------------------------ discontinuities
     def _restart(self) -> None:
         self._order = 1
@@ -310,6 +314,8 @@ class DrainageSolver:
 
     def set_motor_stop(self, stopped: bool) -> None:
         """Halt (True) or release (False) the motor; halted = constant-force drainage."""
+        if not isinstance(stopped, (bool, np.bool_)):
+            raise TypeError(f"motor_stop = {stopped!r} is invalid: must be a bool")
         stopped = bool(stopped)
         if stopped == self._stopped:
             return
@@ -346,14 +352,18 @@ class DrainageSolver:
         converged = False
         k = 0
         for k in range(NEWTON_MAXITER):
+            # A trial point may leave the model (h + hs <= 0: NaN mobility) or meet a singular
+            # iteration matrix near a closed film: both are a failed iteration, never an error.
             with np.errstate(all="ignore"):
                 f = self._rhs(t_new, y)
-            if not np.all(np.isfinite(f)):
+                if not np.all(np.isfinite(f)):
+                    break
+                dy = _lu_solve(self._LU, c * f - Cpsi - Cd)
+                if c != self._c_LU:
+                    dy *= 2.0 / (1.0 + self._c_LU / c)
+                Cdy_full = self.C_full @ dy
+            if not np.all(np.isfinite(Cdy_full)):
                 break
-            dy = _lu_solve(self._LU, c * f - Cpsi - Cd)
-            if c != self._c_LU:
-                dy *= 2.0 / (1.0 + self._c_LU / c)
-            Cdy_full = self.C_full @ dy
             dy_norm = float(np.max(np.abs(Cdy_full) / scale))
             rate = None if dy_norm_old is None else dy_norm / dy_norm_old
             if rate is not None and (rate >= 1 or
@@ -426,7 +436,7 @@ class DrainageSolver:
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             h_new = self.gap(t_new, y_new)
             scale = self._h_scale(h_new)
-            err_norm = float(np.max(np.abs(bt.ERROR_CONST[order] * (self.C_full @ d)) / scale))
+            err_norm = self._error_norm(bt.ERROR_CONST[order] * d, scale)
             if err_norm > 1:
                 factor = max(MIN_FACTOR, safety * err_norm ** (-1 / (order + 1)))
                 h_abs *= factor
@@ -449,10 +459,9 @@ class DrainageSolver:
         self._last = (t_old, t_new, h, order, D[:order + 1].copy())
         self._h_abs = h_abs
         if self._n_equal >= order + 1:
-            CD = self.C_full @ D[[order, order + 2]].T
-            err_m = (np.max(np.abs(bt.ERROR_CONST[order - 1] * CD[:, 0]) / scale)
+            err_m = (self._error_norm(bt.ERROR_CONST[order - 1] * D[order], scale)
                      if order > 1 else np.inf)
-            err_p = (np.max(np.abs(bt.ERROR_CONST[order + 1] * CD[:, 1]) / scale)
+            err_p = (self._error_norm(bt.ERROR_CONST[order + 1] * D[order + 2], scale)
                      if order < bt.MAX_ORDER else np.inf)
             norms = np.array([err_m, err_norm, err_p])
             with np.errstate(divide="ignore"):
@@ -504,9 +513,13 @@ class DrainageSolver:
         """Advance to ``t_end`` (exactly); return the pressures at the sorted ``t_eval`` times
         in ``(self.t, t_end]`` reached before a terminal event, as ``(times, P)``."""
         t_end = float(t_end)
+        if not math.isfinite(t_end):
+            raise ValueError(f"t = {t_end} s is invalid: must be a finite time >= {self.t} s")
         if not t_end >= self.t:
             raise ValueError(f"cannot integrate backwards: t = {t_end} < current {self.t}")
         te = np.asarray([] if t_eval is None else t_eval, dtype=float)
+        if te.size and (not np.all(np.isfinite(te)) or np.any(np.diff(te) < 0)):
+            raise ValueError("t_eval must be finite and sorted in increasing order")
         out_t, out_p = [], []
         j = 0
         while j < te.size and te[j] <= self.t:
