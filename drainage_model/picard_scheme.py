@@ -77,11 +77,10 @@ import time as _time
 import numpy as np
 from scipy.linalg import lu_factor, lu_solve
 from scipy.linalg.lapack import dgtsv as _gtsv
-from scipy.optimize import brentq
 
 from .elastic_cache import cached_elastic_matrix_for
 from .radial_grid import uniform_grid
-from .stepper import ContactEvent, DrainageSolver, DrainageSolverError
+from .stepper import DrainageSolver, DrainageSolverError
 
 __all__ = ["PicardSolver", "simulate_picard", "PAPER_NODES", "PAPER_DT_HAT", "PAPER_TOL"]
 
@@ -373,18 +372,10 @@ class PicardSolver(DrainageSolver):
     def _check_contact(self) -> bool:
         if self.contact is not None or self._last is None:
             return False
-        t0, t1 = self._last[0], self._last[1]
-        h_c = self.contact_gap
-        if np.min(self.gap(t1, self._p)) > h_c:
+        found = self._locate_contact(self._last[0], self._last[1], self._p, self._interp)
+        if found is None:
             return False
-
-        def g(t: float) -> float:
-            return float(np.min(self.gap(t, self._interp(t)))) - h_c
-
-        t_c = t1 if g(t0) <= 0 else brentq(g, t0, t1, xtol=1e-14 * max(1.0, t1))
-        p_c = self._interp(t_c)
-        i = int(np.argmin(self.gap(t_c, p_c)))
-        self.contact = ContactEvent(time=t_c, radius=float(self.grid.r[i]))
+        t_c, p_c = found
         if self.on_contact == "stop":
             self.t = t_c
             self._p = p_c

@@ -482,23 +482,32 @@ class DrainageSolver:
     def _min_gap_now(self) -> float:
         return float(np.min(self.gap(self.t, self._D[0])))
 
+    def _locate_contact(self, t_old: float, t_new: float, p_new: np.ndarray, interp):
+        """If min h fell to ``contact_gap`` within the step, find the first such time on the
+        step's interpolant ``interp(t) -> p``, record :attr:`contact` and return
+        ``(t_c, p_c)``; else ``None``."""
+        h_c = self.contact_gap
+        if np.min(self.gap(t_new, p_new)) > h_c:
+            return None
+
+        def g(t: float) -> float:
+            return float(np.min(self.gap(t, interp(t)))) - h_c
+
+        t_c = t_new if g(t_old) <= 0 else brentq(g, t_old, t_new, xtol=1e-14 * max(1, t_new))
+        p_c = interp(t_c)
+        i = int(np.argmin(self.gap(t_c, p_c)))
+        self.contact = ContactEvent(time=t_c, radius=float(self.grid.r[i]))
+        return t_c, p_c
+
     def _check_contact(self) -> bool:
         """After a step: detect the first zero of min(h); return True if the run must stop."""
         if self.contact is not None or self._last is None:
             return False
         t_old, t_new = self._last[0], self._last[1]
-        h_new = self.gap(t_new, self._D[0])
-        h_c = self.contact_gap
-        if np.min(h_new) > h_c:
+        found = self._locate_contact(t_old, t_new, self._D[0], self._dense)
+        if found is None:
             return False
-
-        def g(t: float) -> float:
-            return float(np.min(self.gap(t, self._dense(t)))) - h_c
-
-        t_c = t_new if g(t_old) <= 0 else brentq(g, t_old, t_new, xtol=1e-14 * max(1, t_new))
-        p_c = self._dense(t_c)
-        i = int(np.argmin(self.gap(t_c, p_c)))
-        self.contact = ContactEvent(time=t_c, radius=float(self.grid.r[i]))
+        t_c, p_c = found
         if self.on_contact == "stop":
             last = self._last
             self.t = t_c
