@@ -245,7 +245,10 @@ def test_other_units_through_a_scenario_file(tmp_path, name, units):
     path.write_text(_toml(case, UNIT_SYSTEMS[units]), encoding="utf-8")
     s = load_scenario(path)
     direct = case.scenario()
-    assert s.dimensionless().kappa == pytest.approx(direct.dimensionless().kappa, rel=1e-13)
+    got, want = s.dimensionless(), direct.dimensionless()
+    for group in ("T", "kappa", "beta", "hs_hat"):  # None where undefined (e.g. rigid: kappa)
+        a, b = getattr(got, group), getattr(want, group)
+        assert (a is None and b is None) or a == pytest.approx(b, rel=1e-13), group
     _assert_invariant(name, case, s)
 
 

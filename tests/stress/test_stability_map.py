@@ -323,3 +323,16 @@ def test_force_is_accurate_at_large_gaps():
     assert np.max(np.abs(r.central_gap - r_ref.central_gap)) < 1e-5 * 50e-6  # the gap is fine
     # the force at every output within 100 rtol of itself
     assert np.max(np.abs(F / F_ref - 1)) < 100 * s.numerics.rtol
+
+
+@pytest.mark.xfail(strict=True, reason=BUG_FORCE_NOT_CONTROLLED + (
+    " Same cause under prescribed motion (k = inf) with a stiff, thin coating: h = base + K p "
+    "with K p far below rtol h, so p is not error-controlled; found by hypothesis 6.173 "
+    "(derandomized) in test_map_property_every_run_ends_cleanly: the inflow integral is off "
+    "by 0.056 of the swept volume and the final force varies by 40 % with rtol."))
+def test_repro_prescribed_motion_stiff_thin_layer_retraction_volume():
+    case = Case(model="layered", T=0.015529563026293639, kappa=2.697559086159882e-06,
+                beta=None, hs_hat=0.0, nu=0.49, protocol="retract", V=0.0001,
+                h0=4.702216785484813e-05, nodes=60, end_tau=2.0, hold_seconds=3600.0)
+    out = run_case(case)
+    assert not out.violations, out.violations
