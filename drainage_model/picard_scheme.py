@@ -103,23 +103,10 @@ class PicardSolver(DrainageSolver):
             grid = uniform_grid(scenario.outer_radius, int(n_nodes) - 1)
         if elastic_matrix is None:
             elastic_matrix = cached_elastic_matrix_for(scenario, grid)
-        ap, fl, nm, pr = scenario.apparatus, scenario.fluid, scenario.numerics, scenario.protocol
-        self._pm_V = float(pr.drive_velocity)  # motor: X_m = x_seg + V_eff (t - t_seg)
-        self._pm_stopped = False
-        self._pm_t_seg = 0.0
-        self._pm_x_seg = 0.0
-        # the base class provides the discrete model (grid, K, W, C_full, lub, gap,
-        # outputs_at, profile_at); everything this scheme needs beyond that is set here
+        pr = scenario.protocol
+        # the base class provides the discrete model (grid, K, W, C_full, lub, gap, the motor
+        # program, contact gap, outputs_at, profile_at); this scheme adds its own stepping
         super().__init__(scenario, grid=grid, elastic_matrix=elastic_matrix)
-        self.n = self.grid.n_nodes - 1
-        self.A = self.grid.volumes[:self.n]
-        self.C = self.C_full[:self.n]
-        self.h0 = ap.initial_gap
-        self.base_gap = self.h0 + self.grid.r**2 / (2.0 * scenario.geometry.sphere_radius)
-        self.hs = fl.shifted_plane
-        self.inv_k = 0.0 if math.isinf(ap.spring_constant) else 1.0 / ap.spring_constant
-        self.contact_gap = 0.0 if self.hs > 0 else nm.atol
-        self.on_contact = nm.on_contact
         if isinstance(relaxation, str):
             if relaxation not in ("adaptive", "coupled"):
                 raise ValueError(f"relaxation = {relaxation!r}: use 'adaptive', 'coupled' "
@@ -136,7 +123,7 @@ class PicardSolver(DrainageSolver):
             raise ValueError(f"initial_mix = {initial_mix!r} must be in (0, 1]")
         if not dt_hat > 0:
             raise ValueError(f"dt_hat = {dt_hat!r} must be > 0")
-        V = abs(self._pm_V)
+        V = abs(self._V)
         tau = self.h0 / V if V > 0 else pr.end_time / 1000.0 / dt_hat
         self.dt = float(dt_hat) * tau
         self.dt_hat = float(dt_hat)
@@ -148,8 +135,8 @@ class PicardSolver(DrainageSolver):
         # from rest: p = 0, except a rigid wall on an infinitely stiff spring, whose pressure
         # follows the motor instantly (L(h) p = -A V)
         self._p = np.zeros(self.n)
-        if scenario.coating.model == "rigid" and self.inv_k == 0.0 and self._pm_V != 0.0:
-            self._p = self._reynolds_with_spring(self.gap(0.0, self._p), -self.A * self._pm_V,
+        if scenario.coating.model == "rigid" and self.inv_k == 0.0 and self._V != 0.0:
+            self._p = self._reynolds_with_spring(self.gap(0.0, self._p), -self.A * self._V,
                                                  self.dt)
         self._p_prev = None  # p^{n-1} and the step that led to p^n (extrapolated guess)
         self._dt_prev = None
@@ -163,39 +150,9 @@ class PicardSolver(DrainageSolver):
     def pressure(self) -> np.ndarray:
         return self._p.copy()
 
-    @property
-    def drive_velocity(self) -> float:
-        return self._pm_V
-
-    @property
-    def motor_stopped(self) -> bool:
-        return self._pm_stopped
-
-    def _v_eff(self) -> float:
-        return 0.0 if self._pm_stopped else self._pm_V
-
-    def motor_position(self, t: float) -> float:
-        """Motor displacement ``X_m(t)`` (piecewise linear, positive = approach)."""
-        return self._pm_x_seg + self._v_eff() * (t - self._pm_t_seg)
-
-    def set_motor_stop(self, stopped: bool) -> None:
-        stopped = bool(stopped)
-        if stopped == self._pm_stopped:
-            return
-        self._pm_x_seg = self.motor_position(self.t)
-        self._pm_t_seg = self.t
-        self._pm_stopped = stopped
-        self._p_prev = None  # velocity jump: do not extrapolate across it
-
-    def set_drive_velocity(self, v: float) -> None:
-        v = float(v)
-        if not math.isfinite(v):
-            raise ValueError(f"drive_velocity = {v} m/s is invalid: must be finite")
-        if v == self._pm_V:
-            return
-        self._pm_x_seg = self.motor_position(self.t)
-        self._pm_t_seg = self.t
-        self._pm_V = v
+    def _discontinuity(self, jump: float) -> None:
+        """A drive change (the base class keeps the motor program): do not extrapolate the
+        iteration's first guess across it."""
         self._p_prev = None
 
     def get_state(self):  # pragma: no cover - not offered by this method
