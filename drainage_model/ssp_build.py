@@ -610,7 +610,8 @@ def read_ssv_values(data: bytes | str) -> dict[str, tuple[str, Any, str | None]]
     return out
 
 
-def _fmu_interface(fmu: bytes | str | os.PathLike) -> dict[str, tuple[str, str, str | None]]:
+def fmu_interface(fmu: bytes | str | os.PathLike) -> dict[str, tuple[str, str, str | None]]:
+    """``{variable name: (causality, type, unit)}`` of an FMU (bytes or path)."""
     from fmpy import read_model_description
 
     if isinstance(fmu, bytes):
@@ -641,7 +642,7 @@ def check_package(files: Mapping[str, bytes]) -> list[str]:
                 problems.append(f"{ssd_name}: {cname}: {source} not in the archive")
                 continue
             if source not in interfaces:
-                interfaces[source] = _fmu_interface(files[source])
+                interfaces[source] = fmu_interface(files[source])
             fmu_vars = interfaces[source]
             for conn in comp.findall("ssd:Connectors/ssd:Connector", NS):
                 var = fmu_vars.get(conn.get("name"))

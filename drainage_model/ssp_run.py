@@ -41,6 +41,7 @@ process (``python -m drainage_model.ssp_run``) by default; the child saves the r
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import os
@@ -59,7 +60,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from .ssp_build import NS, read_ssv_values
+from .ssp_build import NS, fmu_interface, read_ssv_values
 
 __all__ = [
     "ENGINES",
@@ -155,11 +156,25 @@ def read_system(archive: str | os.PathLike, parameter_set: str | None = None
         components, connectors, parameters = {}, {}, {}
         set_names = set()
         for comp in system.findall("ssd:Elements/ssd:Component", NS):
-            name = comp.get("name")
-            components[name] = comp.get("source")
+            name, source = comp.get("name"), comp.get("source")
+            # checked here, before any engine starts: engines answer a missing FMU or an unknown
+            # variable with an error that does not name it, or (libcosim, .ssv) not at all
+            if source not in names:
+                raise SystemInputError(f"{path}: {ssd_name}: component {name}: {source} is not "
+                                       "in the archive")
+            try:
+                variables = fmu_interface(zf.read(source))
+            except Exception as exc:
+                raise SystemInputError(f"{path}: {source}: not a readable FMU "
+                                       f"({str(exc).splitlines()[0]})") from None
+            components[name] = source
             connectors[name] = {
                 c.get("name"): (c.get("kind"), next(iter(c)).tag.split("}")[1])
                 for c in comp.findall("ssd:Connectors/ssd:Connector", NS)}
+            for cname in connectors[name]:
+                if cname not in variables:
+                    raise SystemInputError(f"{path}: {ssd_name}: connector {name}.{cname} is "
+                                           f"not a variable of {source}")
             values: dict[str, tuple[str, Any, str | None]] = {}
             for b in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
                 src = b.get("source")
@@ -168,7 +183,15 @@ def read_system(archive: str | os.PathLike, parameter_set: str | None = None
                                       "not in the archive")
                 data = zf.read(src)
                 set_names.add(ET.fromstring(data).get("name"))
-                values.update(read_ssv_values(data))
+                bound = read_ssv_values(data)
+                settable = [v for v, d in variables.items() if d[0] in ("parameter", "input")]
+                for pname in bound:
+                    if pname not in settable:
+                        close = difflib.get_close_matches(pname, settable, n=1)
+                        hint = f"; did you mean {close[0]}?" if close else ""
+                        raise SystemInputError(f"{path}: {src}: {pname} is not a parameter or "
+                                               f"input of {source} (component {name}){hint}")
+                values.update(bound)
             parameters[name] = values
         connections = [(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
                         c.get("endConnector"))

@@ -17,7 +17,9 @@ Time integration: variable-order (1-5), variable-step NDF/BDF (Shampine & Reiche
 ode15s family) with the constant, possibly singular mass matrix ``C`` and full Newton on the dense
 Jacobian ``J = A^{-1}(L + (\\partial L/\\partial h \\, p) C)`` (LU reused across steps while Newton
 converges; NUMERICS.md §2.2 items 3-4). The local error is controlled on the gap,
-``|err h_i| <= atol + rtol (h_i + h_s)`` in the max norm, since ``err h = C err p``.
+``|err h_i| <= atol + rtol (h_i + h_s)`` in the max norm, since ``err h = C err p``, and on the
+pressure, ``|err p_i| <= max(rtol, 1e-6) max(max |p|, 3 eta R V/(h0 + h_s)^2)``, which keeps the
+force controlled where the gap barely feels the pressure (``C p << rtol h``).
 
 Contract (cf. scipy ``OdeSolver``):
 
@@ -49,6 +51,13 @@ NEWTON_MAXITER = 4
 # SUNDIALS IDA does); the Newton correction is then rescaled by 2/(1 + c_LU/c).
 LU_REUSE_MIN, LU_REUSE_MAX = 0.6, 1.0 / 0.6
 MIN_FACTOR = 0.2
+# The error test (and Newton) also bound the pressure, relative to max(max |p|, p_ref), so that
+# the force is controlled where C p << rtol h (large gaps with a stiff spring; prescribed motion
+# into a stiff coating). Its relative tolerance is never below 1e-6: the pressure solve cannot
+# attain much better at the film contrasts of a closing film (measured: 1e-8 makes Newton stall
+# on rounding at h(0) = 0.08 nm, (h_max/h_min)^3 ~ 1e18, rigid sphere on the spring, hs = 0),
+# and 1e-6 of the force is far below what a surface-force experiment resolves.
+RTOL_PRESSURE_MIN = 1e-6
 MAX_FACTOR = 10.0
 STATE_VERSION = 1
 
@@ -178,6 +187,7 @@ class DrainageSolver:
             g.sphere_radius)
         self.rtol = nm.rtol
         self.atol = nm.atol
+        self._p_per_velocity = 3.0 * fl.viscosity * g.sphere_radius / (self.h0 + self.hs)**2
         self.on_contact = nm.on_contact
         self.max_steps = nm.max_steps
         self.algebraic = (scenario.coating.model == "rigid") and self.inv_k == 0.0
@@ -286,9 +296,20 @@ class DrainageSolver:
     def _h_scale(self, h: np.ndarray) -> np.ndarray:
         return self.atol + self.rtol * np.maximum(h + self.hs, 0.0)
 
-    def _error_norm(self, e: np.ndarray, h_scale: np.ndarray) -> float:
-        """Max norm of a pressure-space error ``e`` mapped onto the gap (err h = C e)."""
-        return float(np.max(np.abs(self.C_full @ e) / h_scale))
+    def _p_scale(self, p: np.ndarray) -> float:
+        """Pressure tolerance ``max(rtol, RTOL_PRESSURE_MIN) max(max |p|, p_ref)``;
+        ``p_ref = 3 eta R V / (h0 + h_s)^2`` is the Reynolds central pressure at the start of
+        an approach (inf: no pressure term when there is neither pressure nor drive)."""
+        v = max(abs(self.scenario.protocol.drive_velocity), abs(self._v_eff()))
+        p_ref = max(float(np.max(np.abs(p))), self._p_per_velocity * v)
+        return max(self.rtol, RTOL_PRESSURE_MIN) * p_ref if p_ref > 0 else math.inf
+
+    def _error_norm(self, e: np.ndarray, h_scale: np.ndarray, p_scale: float) -> float:
+        """Max norm of a pressure-space error ``e``: mapped onto the gap (err h = C e), and on
+        the pressure itself, so the force stays controlled where C p << rtol h (large gaps
+        with a stiff spring, prescribed motion into a stiff coating)."""
+        err_h = float(np.max(np.abs(self.C_full @ e) / h_scale))
+        return max(err_h, float(np.max(np.abs(e))) / p_scale)
 
     # ------------------------------------------------------------------ discontinuities
     def _restart(self) -> None:
@@ -343,7 +364,7 @@ class DrainageSolver:
         w = bt.dense_weights(t, t_new, h, order)
         return D[0] + w @ D[1:order + 1]
 
-    def _newton(self, t_new, y_pred, c, psi, scale):
+    def _newton(self, t_new, y_pred, c, psi, scale, p_scale):
         d = np.zeros(self.n)
         y = y_pred.copy()
         Cd = np.zeros(self.n)
@@ -365,6 +386,7 @@ class DrainageSolver:
             if not np.all(np.isfinite(Cdy_full)):
                 break
             dy_norm = float(np.max(np.abs(Cdy_full) / scale))
+            dy_norm = max(dy_norm, float(np.max(np.abs(dy))) / p_scale)  # as the error test
             rate = None if dy_norm_old is None else dy_norm / dy_norm_old
             if rate is not None and (rate >= 1 or
                                      rate**(NEWTON_MAXITER - k) / (1 - rate) * dy_norm
@@ -395,7 +417,7 @@ class DrainageSolver:
             if h_abs < min_step:
                 raise DrainageSolverError(
                     f"step size {h_abs:.3g} s fell below the minimum at t = {t:.9g} s "
-                    f"(min gap {self._min_gap_now() * 1e9:.4g} nm)")
+                    f"(min gap {self._min_gap_now() * 1e9:.4g} nm){self._film_diagnosis()}")
             t_new = t + h_abs
             if t_new > t_bound - 0.05 * h_abs:
                 # land exactly on t_bound (stretch by <= 5 % to avoid a sliver step)
@@ -421,7 +443,8 @@ class DrainageSolver:
                     self._LU = _lu_factor(self.C - c * self._J)
                     self._c_LU = c
                     self.stats["lu_decompositions"] += 1
-                converged, n_iter, y_new, d = self._newton(t_new, y_pred, c, psi, scale)
+                converged, n_iter, y_new, d = self._newton(t_new, y_pred, c, psi, scale,
+                                                           self._p_scale(y_pred))
                 if not converged:
                     if self._jac_current or not self._fresh_jacobian(t_new, y_pred):
                         break
@@ -436,7 +459,8 @@ class DrainageSolver:
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             h_new = self.gap(t_new, y_new)
             scale = self._h_scale(h_new)
-            err_norm = self._error_norm(bt.ERROR_CONST[order] * d, scale)
+            p_scale = self._p_scale(y_new)
+            err_norm = self._error_norm(bt.ERROR_CONST[order] * d, scale, p_scale)
             if err_norm > 1:
                 factor = max(MIN_FACTOR, safety * err_norm ** (-1 / (order + 1)))
                 h_abs *= factor
@@ -459,9 +483,9 @@ class DrainageSolver:
         self._last = (t_old, t_new, h, order, D[:order + 1].copy())
         self._h_abs = h_abs
         if self._n_equal >= order + 1:
-            err_m = (self._error_norm(bt.ERROR_CONST[order - 1] * D[order], scale)
+            err_m = (self._error_norm(bt.ERROR_CONST[order - 1] * D[order], scale, p_scale)
                      if order > 1 else np.inf)
-            err_p = (self._error_norm(bt.ERROR_CONST[order + 1] * D[order + 2], scale)
+            err_p = (self._error_norm(bt.ERROR_CONST[order + 1] * D[order + 2], scale, p_scale)
                      if order < bt.MAX_ORDER else np.inf)
             norms = np.array([err_m, err_norm, err_p])
             with np.errstate(divide="ignore"):
@@ -481,6 +505,24 @@ class DrainageSolver:
 
     def _min_gap_now(self) -> float:
         return float(np.min(self.gap(self.t, self._D[0])))
+
+    def _film_diagnosis(self) -> str:
+        """Why the steps collapsed, when the cause is the film ``h + h_s`` closing to the
+        floating-point resolution of the gap (h is a sum of terms of size ~h0, so h + h_s
+        keeps only ``log10((h + h_s)/(eps h0))`` digits); else ``""``."""
+        p = self._D[0]
+        xm = self.motor_position(self.t)
+        film = self.gap(self.t, p) + self.hs
+        i = int(np.argmin(film))
+        scale = abs(self.base_gap[i]) + abs(xm) + abs(float(self.C_full[i] @ p)) + self.hs
+        resolution = np.finfo(float).eps * scale
+        if film[i] > 1e6 * resolution:
+            return ""
+        return (f": the film h + h_s = {film[i]:.3g} m at r = {self.grid.r[i] * 1e6:.4g} um is "
+                f"{film[i] / resolution:.3g} times the rounding unit of the gap there "
+                f"({resolution:.2g} m), so the drainage cannot be resolved further "
+                "(after contact with on_contact='continue' the film closes without limit: "
+                "stop at contact, or end the run earlier)")
 
     def _locate_contact(self, t_old: float, t_new: float, p_new: np.ndarray, interp):
         """If min h fell to ``contact_gap`` within the step, find the first such time on the

@@ -58,14 +58,12 @@ from drainage_model.stepper import DrainageSolver, DrainageSolverError
 #: atol = 0.5 rtol h0 for the Fig. 4b gap).
 ATOL_PER_RTOL = 0.5
 #: Volume conservation bound per unit rtol, relative to pi r_max^2 max(h0, motor travel). The
-#: finite-volume scheme conserves exactly; what remains is the time error, dominated by the
-#: dense output of the pressure inside a step, which the error norm (on the gap) does not
-#: control where the spring deflection F/k is much smaller than the gap. Measured (13 Dec,
-#: benchmarks/stability_map.py): <= 13 rtol over the map, <= 61 rtol under prescribed motion,
-#: but up to 1e4 rtol at h0 = 50 um and V <= 10 nm/s (beta >= 3e4), where the force between
-#: steps is off by up to 10 % (tests/stress/test_stability_map.py::
-#: test_force_is_accurate_at_large_gaps, a strict xfail); 200 rtol at h0 = 50 um, V = 62 nm/s.
-VOLUME_TOL_PER_RTOL = 500.0
+#: finite-volume scheme conserves exactly; what remains is the time error of the dense output
+#: inside a step. Measured (13 Dec, benchmarks/stability_map.py, after the pressure term joined
+#: the error norm): <= 39 rtol over the map at 200 nodes, rtol 1e-6 (V x h0 sweep), <= 18 rtol
+#: at 80 nodes, rtol 1e-5. (With the gap-only norm: up to 1e4 rtol at h0 = 50 um, V <= 10 nm/s,
+#: where the force between steps was off by up to 10 %.)
+VOLUME_TOL_PER_RTOL = 100.0
 
 PROTOCOLS = ("approach", "retract", "cycle", "stop0", "hold")
 

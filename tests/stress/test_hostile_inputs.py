@@ -320,14 +320,6 @@ def test_fmu_absurd_but_finite_velocity_ends_cleanly(fmu_slave):
 
 
 # ================================================================================== SSP
-BUG_SSP_RUNTIME_CHECKS = (
-    "ssp_run (issue of the SSP engineer): `drainage cosim` does not check the archive before "
-    "starting an engine (ssp_build.check_package finds both problems at packing time): a "
-    "missing FMU gives exit 1 'co-simulation failed: FileNotFoundError: ... /tmp/tmpXXXX/"
-    "resources/CantileverSpring.fmu' (fmpy) or 'AssertionError: Unable to create execution "
-    "from path' (libcosim, no name); an unknown variable in a .ssv gives exit 1 'KeyError: "
-    "'fluid.viscosty'' (fmpy), while libcosim ignores it silently and exits 0 (the run uses the "
-    "FMU's start value); expected: exit 2, one line naming the FMU file or the variable")
 SSP_HOSTILE = {
     "missing_fmu": "resources/CantileverSpring.fmu",
     "unknown_variable": "fluid.viscosty",
@@ -384,10 +376,11 @@ def ssp_hostile_runs(drainage_fmu, tmp_path_factory):
 
 
 @pytest.mark.fmu
-@pytest.mark.xfail(strict=True, reason=BUG_SSP_RUNTIME_CHECKS)
 @pytest.mark.parametrize("engine", ["fmpy", "libcosim"])
 @pytest.mark.parametrize("case", list(SSP_HOSTILE))
 def test_ssp_hostile_archive_is_named(ssp_hostile_runs, case, engine):
+    """A broken archive is refused before any engine starts: exit 2, one line naming the
+    missing FMU file or the unknown variable."""
     if (case, engine) not in ssp_hostile_runs:
         pytest.skip(f"engine {engine} not installed")
     status, err = ssp_hostile_runs[(case, engine)]
@@ -395,17 +388,3 @@ def test_ssp_hostile_archive_is_named(ssp_hostile_runs, case, engine):
     assert err.count("\n") == 1 and err.startswith("drainage: error: ")
     assert status == 2, err
     assert SSP_HOSTILE[case] in err, err
-
-
-@pytest.mark.fmu
-@pytest.mark.parametrize(("case", "engine"), [("missing_fmu", "fmpy"),
-                                              ("missing_fmu", "libcosim"),
-                                              ("unknown_variable", "fmpy")])
-def test_ssp_hostile_archive_fails_in_one_line(ssp_hostile_runs, case, engine):
-    """What holds today: the run fails (no hang, no crash of the caller) with one line.
-    (libcosim runs the archive with the unknown variable to the end: see the xfail above.)"""
-    if (case, engine) not in ssp_hostile_runs:
-        pytest.skip(f"engine {engine} not installed")
-    status, err = ssp_hostile_runs[(case, engine)]
-    assert status in (1, 2) and "Traceback" not in err
-    assert err.count("\n") == 1 and err.startswith("drainage: error: ")

@@ -264,10 +264,13 @@ def test_rigid_scalar_shortcut_is_invariant_too(scale):
 def test_absolute_tolerance_in_metres_breaks_exact_invariance():
     """Why the cases scale atol with h0: atol is an absolute bound in metres on the gap error,
     so a fixed atol is a different error control at another h0 and the (converged-to-rtol)
-    curves differ by the time error, here ~1e-6, not by rounding."""
-    case = scaled(PROBLEMS["layered-approach"], 10.0, 0.1, 1e3, 1e-2)
+    curves differ by the time error, not by rounding (~1e-15). Here h0 is 10x larger and atol
+    10x tighter than scaled: measured 1.6e-9 (gap), 8.9e-9 (force); small, because the pressure
+    term of the error norm, relative and so scale free, sets most of the steps. (A looser
+    atol, at h0 / 10, changes nothing: 4e-15.)"""
+    case = scaled(PROBLEMS["layered-approach"], 10.0, 10.0, 1e3, 1e-2)
     s = case.scenario()
     fixed = dc.replace(s, numerics=dc.replace(s.numerics, atol=BASE.scenario().numerics.atol))
     d = differences(run_dimensionless(case, fixed), reference("layered-approach"))
-    assert 1e-8 < d["central_gap"] < 1e-4
-    assert 1e-8 < d["force"] < 1e-4
+    assert 1e-11 < d["central_gap"] < 1e-4
+    assert 1e-11 < d["force"] < 1e-4

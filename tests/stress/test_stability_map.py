@@ -104,23 +104,6 @@ SAMPLE: list[tuple[Case, tuple[str, ...]]] = [
 ]
 
 
-#: Bugs found by this map (reported to the lead; stepper.py is not ours to patch). Each is
-#: pinned by a strict xfail: it fails now, and the test turns red when the bug is fixed so that
-#: the mark gets removed.
-BUG_FP_ESCAPE = (
-    "stepper: Newton's linear solve is not guarded against a singular iteration matrix; with "
-    "on_contact = 'continue' a rigid sphere on the spring thins h + hs to ~1e-22 m (the float "
-    "resolution of h + hs at h = -hs), the mobility of node 0 is 0, lu_solve returns NaN and "
-    "C_full @ dy raises FloatingPointError under np.seterr(all='raise') instead of a "
-    "DrainageSolverError (default numpy settings: LinAlgWarning + 'step size fell below the "
-    "minimum')")
-KNOWN_BUGS = [
-    pytest.param(with_(BASE, model="rigid", on_contact="continue", end_tau=3.0), OK,
-                 marks=pytest.mark.xfail(strict=True, reason=BUG_FP_ESCAPE),
-                 id="BUG-fp-escape:rigid,beta=7.55,continue"),
-]
-
-
 def _check(outcome, allowed) -> None:
     assert not outcome.violations, f"{outcome.case.label()}: {outcome.message}"
     assert outcome.status in allowed, (
@@ -138,9 +121,23 @@ def _check(outcome, allowed) -> None:
 
 
 @pytest.mark.parametrize(("case", "allowed"),
-                         [pytest.param(c, a, id=c.label()) for c, a in SAMPLE] + KNOWN_BUGS)
+                         [pytest.param(c, a, id=c.label()) for c, a in SAMPLE])
 def test_map_sample_runs_cleanly(case, allowed):
     _check(run_case(case, wall_limit=20.0), allowed)
+
+
+def test_film_closing_after_contact_ends_with_a_clear_error():
+    """A rigid sphere on the spring, continued past contact: the slip-plane film h + h_s closes
+    super-exponentially (the spring force grows while the Reynolds force is ~1/(h + h_s)), down
+    to the rounding unit of h (~eps h0). The run must end with a DrainageSolverError that names
+    the cause, not a FloatingPointError (found by this map: Newton's solve with a singular
+    iteration matrix raised under np.seterr(all="raise") before stepper.py guarded it)."""
+    case = with_(BASE, model="rigid", on_contact="continue", end_tau=3.0)
+    out = run_case(case, wall_limit=20.0)
+    _check(out, ("solver_error",))
+    assert "fell below the minimum" in out.message
+    assert "the film h + h_s = " in out.message and "on_contact='continue'" in out.message
+    assert abs(out.gap_at_error) < 1e-12
 
 
 def test_one_hour_hold_has_bounded_work():
@@ -298,20 +295,10 @@ def test_rigid_prescribed_motion_ends_at_the_contact(hs):
     assert np.all(r.minimum_gap + hs >= 0)
 
 
-BUG_FORCE_NOT_CONTROLLED = (
-    "stepper: the local error norm is on the gap only (|err h_i| <= atol + rtol (h_i + h_s)); "
-    "where the spring deflection F/k and the deformation are far below rtol h (large gap, "
-    "stiff spring) the pressure, hence the force, is not error-controlled between steps: the "
-    "dense output over the long early steps is off. `drainage run` of [apparatus] initial_gap "
-    "= \"50 um\"; [protocol] drive_velocity = \"1 nm/s\", end_time = \"60000 s\", "
-    "output_interval = \"100 s\", profile_times = [] (default numerics): the force at t = "
-    "12000 s is 2.037e-8 N against 1.849e-8 N converged (+10 %), 242 of 504 rows are off by "
-    "> 1 %, while the gap is right to 2.3e-7 h0. The stability map's volume balance flags the "
-    "same runs (inflow integral off by 1e-2 of the swept volume).")
-
-
-@pytest.mark.xfail(strict=True, reason=BUG_FORCE_NOT_CONTROLLED)
 def test_force_is_accurate_at_large_gaps():
+    """Large gap, stiff spring: F/k and the deformation are far below rtol h, so a gap-only
+    error norm leaves the pressure uncontrolled (found by the map: +10 % force at default
+    numerics before the pressure term was added to the stepper's error norm)."""
     s = Scenario.default()
     s = dc.replace(s, apparatus=dc.replace(s.apparatus, initial_gap=50e-6),
                    protocol=dc.replace(s.protocol, drive_velocity=1e-9, end_time=30000.0,
@@ -325,12 +312,10 @@ def test_force_is_accurate_at_large_gaps():
     assert np.max(np.abs(F / F_ref - 1)) < 100 * s.numerics.rtol
 
 
-@pytest.mark.xfail(strict=True, reason=BUG_FORCE_NOT_CONTROLLED + (
-    " Same cause under prescribed motion (k = inf) with a stiff, thin coating: h = base + K p "
-    "with K p far below rtol h, so p is not error-controlled; found by hypothesis 6.173 "
-    "(derandomized) in test_map_property_every_run_ends_cleanly: the inflow integral is off "
-    "by 0.056 of the swept volume and the final force varies by 40 % with rtol."))
 def test_repro_prescribed_motion_stiff_thin_layer_retraction_volume():
+    """Prescribed motion (k = inf) into a stiff, thin coating: h = base + K p with K p far
+    below rtol h (found by hypothesis: inflow integral off by 0.056 of the swept volume and the
+    final force 40 % dependent on rtol with a gap-only error norm)."""
     case = Case(model="layered", T=0.015529563026293639, kappa=2.697559086159882e-06,
                 beta=None, hs_hat=0.0, nu=0.49, protocol="retract", V=0.0001,
                 h0=4.702216785484813e-05, nodes=60, end_tau=2.0, hold_seconds=3600.0)
