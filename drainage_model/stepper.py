@@ -18,8 +18,8 @@ ode15s family) with the constant, possibly singular mass matrix ``C`` and full N
 Jacobian ``J = A^{-1}(L + (\\partial L/\\partial h \\, p) C)`` (LU reused across steps while Newton
 converges; NUMERICS.md §2.2 items 3-4). The local error is controlled on the gap,
 ``|err h_i| <= atol + rtol (h_i + h_s)`` in the max norm, since ``err h = C err p``, and on the
-pressure, ``|err p_i| <= max(rtol, 1e-6) max(max |p|, 3 eta R V/(h0 + h_s)^2)``, which keeps the
-force controlled where the gap barely feels the pressure (``C p << rtol h``).
+pressure, ``|err p_i| <= max(rtol, 1e-6) max(max |p|, peak |p| so far, 3 eta R V/(h0 + h_s)^2)``,
+which keeps the force controlled where the gap barely feels the pressure (``C p << rtol h``).
 
 Contract (cf. scipy ``OdeSolver``):
 
@@ -59,7 +59,7 @@ MIN_FACTOR = 0.2
 # and 1e-6 of the force is far below what a surface-force experiment resolves.
 RTOL_PRESSURE_MIN = 1e-6
 MAX_FACTOR = 10.0
-STATE_VERSION = 1
+STATE_VERSION = 2
 
 
 def _lu_factor(a: np.ndarray):
@@ -216,6 +216,7 @@ class DrainageSolver:
         tau = (self.h0 + self.hs) / V if V > 0 else 1.0
         self._h_abs = 1e-4 * tau * math.sqrt(self.rtol)
         self._last = None  # (t_old, t_new, h, order, D) of the last accepted step
+        self._p_peak = 0.0  # max |p| over the accepted steps (floor of the pressure tolerance)
         if self.algebraic:
             self._D[0] = self._algebraic_pressure(0.0)
 
@@ -297,11 +298,13 @@ class DrainageSolver:
         return self.atol + self.rtol * np.maximum(h + self.hs, 0.0)
 
     def _p_scale(self, p: np.ndarray) -> float:
-        """Pressure tolerance ``max(rtol, RTOL_PRESSURE_MIN) max(max |p|, p_ref)``;
-        ``p_ref = 3 eta R V / (h0 + h_s)^2`` is the Reynolds central pressure at the start of
-        an approach (inf: no pressure term when there is neither pressure nor drive)."""
+        """Pressure tolerance ``max(rtol, RTOL_PRESSURE_MIN) max(max |p|, p_peak, p_V)``:
+        relative to the pressure, floored by the largest pressure of the run so far (a pressure
+        decaying through zero, e.g. a hold after retraction, needs an absolute floor) and by
+        ``p_V = 3 eta R V / (h0 + h_s)^2``, the Reynolds central pressure at the start of an
+        approach (inf: no pressure term while there has been neither pressure nor drive)."""
         v = max(abs(self.scenario.protocol.drive_velocity), abs(self._v_eff()))
-        p_ref = max(float(np.max(np.abs(p))), self._p_per_velocity * v)
+        p_ref = max(float(np.max(np.abs(p))), self._p_peak, self._p_per_velocity * v)
         return max(self.rtol, RTOL_PRESSURE_MIN) * p_ref if p_ref > 0 else math.inf
 
     def _error_norm(self, e: np.ndarray, h_scale: np.ndarray, p_scale: float) -> float:
@@ -471,6 +474,7 @@ class DrainageSolver:
             break
         # accepted
         self.stats["steps"] += 1
+        self._p_peak = max(self._p_peak, float(np.max(np.abs(y_new))))
         self.stats["error_estimate"] = max(self.stats["error_estimate"], err_norm)
         self._jac_current = False
         self._n_equal += 1
@@ -670,6 +674,7 @@ class DrainageSolver:
             "order": np.array(self._order),
             "n_equal": np.array(self._n_equal),
             "h_abs": np.array(self._h_abs),
+            "p_peak": np.array(self._p_peak),
             "V": np.array(self._V),
             "stopped": np.array(self._stopped),
             "t_seg": np.array(self._t_seg),
@@ -705,6 +710,7 @@ class DrainageSolver:
         self._order = int(st["order"])
         self._n_equal = int(st["n_equal"])
         self._h_abs = float(st["h_abs"])
+        self._p_peak = float(st["p_peak"])
         self._V = float(st["V"])
         self._stopped = bool(st["stopped"])
         self._t_seg = float(st["t_seg"])

@@ -112,8 +112,10 @@ def test_api_minus_infinite_velocity_is_refused():
 
 def test_api_state_with_missing_entries_is_refused():
     sol = DrainageSolver(small(coating={"model": "rigid"}))
+    from drainage_model.stepper import STATE_VERSION
+
     with pytest.raises(KeyError, match="'n'"):
-        sol.set_state({"version": np.array(1)})
+        sol.set_state({"version": np.array(STATE_VERSION)})
 
 
 @pytest.mark.parametrize("t_eval", [[5.0, 1.0], [1.0, NAN, 5.0]], ids=["unsorted", "nan"])

@@ -140,6 +140,29 @@ def test_film_closing_after_contact_ends_with_a_clear_error():
     assert abs(out.gap_at_error) < 1e-12
 
 
+def test_hold_after_retraction_without_a_drive_velocity_parameter():
+    """Driven only through set_drive_velocity (as the FMU is), approach, retract fast, stop and
+    hold for 10 h: the pressure decays through zero to ~1e-26 Pa. The pressure tolerance needs
+    the run's peak pressure as its floor (found while checking the pressure term: with the
+    pressure alone as scale this failed with "step size fell below the minimum" at t = 518 s)."""
+    s = Scenario.default()
+    s = dc.replace(s, protocol=dc.replace(s.protocol, drive_velocity=0.0),
+                   numerics=dc.replace(s.numerics, radial_nodes=80))
+    sol = DrainageSolver(s)
+    sol.set_drive_velocity(62e-9)
+    sol.advance_to(60.0)
+    sol.set_drive_velocity(-620e-9)
+    sol.advance_to(80.0)
+    peak = float(np.max(np.abs(sol.pressure)))
+    sol.set_motor_stop(True)
+    before = sol.stats["steps"]
+    sol.advance_to(80.0 + 36000.0)
+    assert sol.t == 80.0 + 36000.0
+    assert sol.stats["steps"] - before < 200  # measured: 74
+    assert np.all(np.isfinite(sol.pressure))
+    assert np.max(np.abs(sol.pressure)) < 1e-20 * peak
+
+
 def test_one_hour_hold_has_bounded_work():
     """An hour of constant-force drainage after the approach: the step size grows with the
     slowing film, so the step count stays small (measured: ~95 steps)."""
