@@ -49,6 +49,7 @@ FMU's modelDescription with the same causality, type and unit.
 from __future__ import annotations
 
 import argparse
+import difflib
 import io
 import math
 import os
@@ -74,6 +75,7 @@ __all__ = [
     "build_ssp",
     "check_connections",
     "check_package",
+    "component_problems",
     "check_sources",
     "component_values",
     "generate_sources",
@@ -622,6 +624,47 @@ def fmu_interface(fmu: bytes | str | os.PathLike) -> dict[str, tuple[str, str, s
             for v in md.modelVariables}
 
 
+def component_problems(ssd_name: str, comp: ET.Element, files: Mapping[str, bytes],
+                       interfaces: dict[str, dict] | None = None) -> list[str]:
+    """Problems of one ``ssd:Component`` against its FMU: the FMU missing from ``files``; a
+    connector that is not an FMU variable or differs in kind, type or unit; a bound ``.ssv``
+    missing, or a value in it that is not a parameter/input of the FMU or differs in type or
+    unit. ``interfaces`` caches :func:`fmu_interface` by source."""
+    interfaces = {} if interfaces is None else interfaces
+    cname, source = comp.get("name"), comp.get("source")
+    if source not in files:
+        return [f"{ssd_name}: {cname}: {source} not in the archive"]
+    if source not in interfaces:
+        interfaces[source] = fmu_interface(files[source])
+    fmu_vars = interfaces[source]
+    settable = [v for v, d in fmu_vars.items() if d[0] in ("parameter", "input")]
+    problems = []
+    for conn in comp.findall("ssd:Connectors/ssd:Connector", NS):
+        var = fmu_vars.get(conn.get("name"))
+        type_el = next(iter(conn))
+        want = (conn.get("kind"), type_el.tag.split("}")[1], type_el.get("unit"))
+        if var is None:
+            problems.append(f"{ssd_name}: {cname}.{conn.get('name')}: not in {source}")
+        elif var != want:
+            problems.append(f"{ssd_name}: {cname}.{conn.get('name')}: connector "
+                            f"{want} != FMU variable {var}")
+    for b in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+        src = b.get("source")
+        if src not in files:
+            problems.append(f"{ssd_name}: {cname}: {src} not in the archive")
+            continue
+        for pname, (ptype, _value, punit) in read_ssv_values(files[src]).items():
+            var = fmu_vars.get(pname)
+            if var is None:
+                close = difflib.get_close_matches(pname, settable, n=1)
+                hint = f"; did you mean {close[0]}?" if close else ""
+                problems.append(f"{src}: {pname}: not a variable of {source}{hint}")
+            elif var[0] not in ("parameter", "input") or var[1:] != (ptype, punit):
+                problems.append(f"{src}: {pname}: ({ptype}, {punit}) does not match "
+                                f"the FMU variable {var}")
+    return problems
+
+
 def check_package(files: Mapping[str, bytes]) -> list[str]:
     """All packing checks on the archive content ``{name: bytes}`` (see module docstring)."""
     problems = []
@@ -637,38 +680,11 @@ def check_package(files: Mapping[str, bytes]) -> list[str]:
         problems += [f"{ssd_name}: {p}" for p in check_connections(data)]
         root = _parse_ssd(data)
         for comp in root.findall("ssd:System/ssd:Elements/ssd:Component", NS):
-            cname, source = comp.get("name"), comp.get("source")
-            if source not in files:
-                problems.append(f"{ssd_name}: {cname}: {source} not in the archive")
-                continue
-            if source not in interfaces:
-                interfaces[source] = fmu_interface(files[source])
-            fmu_vars = interfaces[source]
-            for conn in comp.findall("ssd:Connectors/ssd:Connector", NS):
-                var = fmu_vars.get(conn.get("name"))
-                type_el = next(iter(conn))
-                want = (conn.get("kind"), type_el.tag.split("}")[1], type_el.get("unit"))
-                if var is None:
-                    problems.append(f"{ssd_name}: {cname}.{conn.get('name')}: not in {source}")
-                elif var != want:
-                    problems.append(f"{ssd_name}: {cname}.{conn.get('name')}: connector "
-                                    f"{want} != FMU variable {var}")
+            problems += component_problems(ssd_name, comp, files, interfaces)
             bindings = comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS)
-            if len(bindings) != 1:
-                problems.append(f"{ssd_name}: {cname}: {len(bindings)} parameter bindings "
-                                "(libcosim applies only the first: use exactly one)")
-            for b in bindings:
-                src = b.get("source")
-                if src not in files:
-                    problems.append(f"{ssd_name}: {cname}: {src} not in the archive")
-                    continue
-                for pname, (ptype, _value, punit) in read_ssv_values(files[src]).items():
-                    var = fmu_vars.get(pname)
-                    if var is None:
-                        problems.append(f"{src}: {pname}: not a variable of {source}")
-                    elif var[0] not in ("parameter", "input") or var[1:] != (ptype, punit):
-                        problems.append(f"{src}: {pname}: ({ptype}, {punit}) does not match "
-                                        f"the FMU variable {var}")
+            if comp.get("source") in files and len(bindings) != 1:
+                problems.append(f"{ssd_name}: {comp.get('name')}: {len(bindings)} parameter "
+                                "bindings (libcosim applies only the first: use exactly one)")
     return problems
 
 

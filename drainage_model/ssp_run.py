@@ -41,7 +41,6 @@ process (``python -m drainage_model.ssp_run``) by default; the child saves the r
 
 from __future__ import annotations
 
-import difflib
 import json
 import math
 import os
@@ -60,7 +59,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from .ssp_build import NS, fmu_interface, read_ssv_values
+from .ssp_build import NS, component_problems, read_ssv_values
 
 __all__ = [
     "ENGINES",
@@ -126,6 +125,27 @@ def _variants(names: Sequence[str]) -> list[str]:
                   and n != "SystemStructure.ssd")
 
 
+class _ZipContent(Mapping):
+    """``{name: bytes}`` view of an open zip archive, read on access."""
+
+    def __init__(self, zf: zipfile.ZipFile):
+        self._zf, self._names = zf, set(zf.namelist())
+
+    def __getitem__(self, name: str) -> bytes:
+        if name not in self._names:
+            raise KeyError(name)
+        return self._zf.read(name)
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._names
+
+    def __iter__(self):
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+
 def read_system(archive: str | os.PathLike, parameter_set: str | None = None
                 ) -> SystemDescription:
     """Parse ``SystemStructure.ssd`` (``parameter_set=None``) or the variant
@@ -155,43 +175,27 @@ def read_system(archive: str | os.PathLike, parameter_set: str | None = None
             raise SystemInputError(f"{path}: {ssd_name} has no System")
         components, connectors, parameters = {}, {}, {}
         set_names = set()
+        content, interfaces = _ZipContent(zf), {}
         for comp in system.findall("ssd:Elements/ssd:Component", NS):
             name, source = comp.get("name"), comp.get("source")
             # checked here, before any engine starts: engines answer a missing FMU or an unknown
             # variable with an error that does not name it, or (libcosim, .ssv) not at all
-            if source not in names:
-                raise SystemInputError(f"{path}: {ssd_name}: component {name}: {source} is not "
-                                       "in the archive")
             try:
-                variables = fmu_interface(zf.read(source))
-            except Exception as exc:
+                problems = component_problems(ssd_name, comp, content, interfaces)
+            except Exception as exc:  # an FMU fmpy cannot read
                 raise SystemInputError(f"{path}: {source}: not a readable FMU "
                                        f"({str(exc).splitlines()[0]})") from None
+            if problems:
+                raise SystemInputError(f"{path}: {problems[0]}")
             components[name] = source
             connectors[name] = {
                 c.get("name"): (c.get("kind"), next(iter(c)).tag.split("}")[1])
                 for c in comp.findall("ssd:Connectors/ssd:Connector", NS)}
-            for cname in connectors[name]:
-                if cname not in variables:
-                    raise SystemInputError(f"{path}: {ssd_name}: connector {name}.{cname} is "
-                                           f"not a variable of {source}")
             values: dict[str, tuple[str, Any, str | None]] = {}
             for b in comp.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-                src = b.get("source")
-                if src not in names:
-                    raise SystemInputError(f"{path}: {ssd_name}: {name} binds {src}, which is "
-                                      "not in the archive")
-                data = zf.read(src)
+                data = zf.read(b.get("source"))  # present: checked above
                 set_names.add(ET.fromstring(data).get("name"))
-                bound = read_ssv_values(data)
-                settable = [v for v, d in variables.items() if d[0] in ("parameter", "input")]
-                for pname in bound:
-                    if pname not in settable:
-                        close = difflib.get_close_matches(pname, settable, n=1)
-                        hint = f"; did you mean {close[0]}?" if close else ""
-                        raise SystemInputError(f"{path}: {src}: {pname} is not a parameter or "
-                                               f"input of {source} (component {name}){hint}")
-                values.update(bound)
+                values.update(read_ssv_values(data))
             parameters[name] = values
         connections = [(c.get("startElement"), c.get("startConnector"), c.get("endElement"),
                         c.get("endConnector"))

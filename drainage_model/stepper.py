@@ -187,6 +187,7 @@ class DrainageSolver:
             g.sphere_radius)
         self.rtol = nm.rtol
         self.atol = nm.atol
+        self._rtol_p = max(self.rtol, RTOL_PRESSURE_MIN)
         self._p_per_velocity = 3.0 * fl.viscosity * g.sphere_radius / (self.h0 + self.hs)**2
         self.on_contact = nm.on_contact
         self.max_steps = nm.max_steps
@@ -216,7 +217,9 @@ class DrainageSolver:
         tau = (self.h0 + self.hs) / V if V > 0 else 1.0
         self._h_abs = 1e-4 * tau * math.sqrt(self.rtol)
         self._last = None  # (t_old, t_new, h, order, D) of the last accepted step
-        self._p_peak = 0.0  # max |p| over the accepted steps (floor of the pressure tolerance)
+        # floor of the pressure tolerance: max |p| over the accepted steps, and at least the
+        # Reynolds pressure of the scenario's drive velocity (the FMU may start at V = 0)
+        self._p_peak = self._p_per_velocity * abs(self._V)
         if self.algebraic:
             self._D[0] = self._algebraic_pressure(0.0)
 
@@ -297,22 +300,25 @@ class DrainageSolver:
     def _h_scale(self, h: np.ndarray) -> np.ndarray:
         return self.atol + self.rtol * np.maximum(h + self.hs, 0.0)
 
-    def _p_scale(self, p: np.ndarray) -> float:
-        """Pressure tolerance ``max(rtol, RTOL_PRESSURE_MIN) max(max |p|, p_peak, p_V)``:
-        relative to the pressure, floored by the largest pressure of the run so far (a pressure
-        decaying through zero, e.g. a hold after retraction, needs an absolute floor) and by
-        ``p_V = 3 eta R V / (h0 + h_s)^2``, the Reynolds central pressure at the start of an
-        approach (inf: no pressure term while there has been neither pressure nor drive)."""
-        v = max(abs(self.scenario.protocol.drive_velocity), abs(self._v_eff()))
-        p_ref = max(float(np.max(np.abs(p))), self._p_peak, self._p_per_velocity * v)
-        return max(self.rtol, RTOL_PRESSURE_MIN) * p_ref if p_ref > 0 else math.inf
+    def _p_scale(self, p_max: float) -> float:
+        """Pressure tolerance ``max(rtol, RTOL_PRESSURE_MIN) max(p_max, p_peak, p_V)``
+        (``p_max = max |p|``): relative to the pressure, floored by the largest pressure of the
+        run so far (a pressure decaying through zero, e.g. a hold after retraction, needs an
+        absolute floor) and by ``p_V = 3 eta R |V| / (h0 + h_s)^2``, the Reynolds central
+        pressure at the start of an approach, for the current and the scenario's V (inf: no
+        pressure term while there has been neither pressure nor drive)."""
+        p_ref = max(p_max, self._p_peak, self._p_per_velocity * abs(self._v_eff()))
+        return self._rtol_p * p_ref if p_ref > 0 else math.inf
 
-    def _error_norm(self, e: np.ndarray, h_scale: np.ndarray, p_scale: float) -> float:
-        """Max norm of a pressure-space error ``e``: mapped onto the gap (err h = C e), and on
-        the pressure itself, so the force stays controlled where C p << rtol h (large gaps
-        with a stiff spring, prescribed motion into a stiff coating)."""
-        err_h = float(np.max(np.abs(self.C_full @ e) / h_scale))
-        return max(err_h, float(np.max(np.abs(e))) / p_scale)
+    def _error_norm(self, e: np.ndarray, h_scale: np.ndarray, p_scale: float,
+                    Ce: np.ndarray | None = None) -> float:
+        """Max norm of a pressure-space error ``e``: mapped onto the gap (err h = C e; pass
+        ``Ce`` if computed), and on the pressure itself, so the force stays controlled where
+        C p << rtol h (large gaps with a stiff spring, prescribed motion into a stiff coating).
+        Used by the error test, the order selection and Newton's convergence test."""
+        if Ce is None:
+            Ce = self.C_full @ e
+        return max(float(np.max(np.abs(Ce) / h_scale)), float(np.max(np.abs(e))) / p_scale)
 
     # ------------------------------------------------------------------ discontinuities
     def _restart(self) -> None:
@@ -388,8 +394,7 @@ class DrainageSolver:
                 Cdy_full = self.C_full @ dy
             if not np.all(np.isfinite(Cdy_full)):
                 break
-            dy_norm = float(np.max(np.abs(Cdy_full) / scale))
-            dy_norm = max(dy_norm, float(np.max(np.abs(dy))) / p_scale)  # as the error test
+            dy_norm = self._error_norm(dy, scale, p_scale, Cdy_full)
             rate = None if dy_norm_old is None else dy_norm / dy_norm_old
             if rate is not None and (rate >= 1 or
                                      rate**(NEWTON_MAXITER - k) / (1 - rate) * dy_norm
@@ -446,8 +451,8 @@ class DrainageSolver:
                     self._LU = _lu_factor(self.C - c * self._J)
                     self._c_LU = c
                     self.stats["lu_decompositions"] += 1
-                converged, n_iter, y_new, d = self._newton(t_new, y_pred, c, psi, scale,
-                                                           self._p_scale(y_pred))
+                converged, n_iter, y_new, d = self._newton(
+                    t_new, y_pred, c, psi, scale, self._p_scale(float(np.max(np.abs(y_pred)))))
                 if not converged:
                     if self._jac_current or not self._fresh_jacobian(t_new, y_pred):
                         break
@@ -462,7 +467,8 @@ class DrainageSolver:
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             h_new = self.gap(t_new, y_new)
             scale = self._h_scale(h_new)
-            p_scale = self._p_scale(y_new)
+            p_max = float(np.max(np.abs(y_new)))
+            p_scale = self._p_scale(p_max)
             err_norm = self._error_norm(bt.ERROR_CONST[order] * d, scale, p_scale)
             if err_norm > 1:
                 factor = max(MIN_FACTOR, safety * err_norm ** (-1 / (order + 1)))
@@ -474,7 +480,7 @@ class DrainageSolver:
             break
         # accepted
         self.stats["steps"] += 1
-        self._p_peak = max(self._p_peak, float(np.max(np.abs(y_new))))
+        self._p_peak = max(self._p_peak, p_max)
         self.stats["error_estimate"] = max(self.stats["error_estimate"], err_norm)
         self._jac_current = False
         self._n_equal += 1

@@ -23,7 +23,7 @@ import pytest
 from drainage_model import cli
 from drainage_model.errors import ParameterError
 from drainage_model.parameters import Coating, Numerics, Protocol, Scenario
-from drainage_model.stepper import DrainageSolver, DrainageSolverError
+from drainage_model.stepper import STATE_VERSION, DrainageSolver, DrainageSolverError
 
 NAN, INF = math.nan, math.inf
 SMALL = {"radial_nodes": 60, "rtol": 1e-5}
@@ -112,8 +112,6 @@ def test_api_minus_infinite_velocity_is_refused():
 
 def test_api_state_with_missing_entries_is_refused():
     sol = DrainageSolver(small(coating={"model": "rigid"}))
-    from drainage_model.stepper import STATE_VERSION
-
     with pytest.raises(KeyError, match="'n'"):
         sol.set_state({"version": np.array(STATE_VERSION)})
 
