@@ -39,9 +39,9 @@ import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402,F401  (load scipy's BLAS before limiting it)
 from threadpoolctl import threadpool_limits  # noqa: E402
 
-from drainage_model.fmi_support import drainage_parameters, drainage_scenario  # noqa: E402
-from drainage_model.fmu_build import build_fmus  # noqa: E402
-from drainage_model.stepper import DrainageSolver  # noqa: E402
+from drainage_model.cosim.fmi_support import drainage_parameters, drainage_scenario  # noqa: E402
+from drainage_model.cosim.fmu_build import build_fmus  # noqa: E402
+from drainage_model.solver.stepper import DrainageSolver  # noqa: E402
 
 STOP_TIME = 120.0
 VELOCITY = 62e-9

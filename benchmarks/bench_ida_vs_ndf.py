@@ -3,7 +3,7 @@
 Run:  python benchmarks/bench_ida_vs_ndf.py [--repeat 3] [--cases default rigid half_space]
 
 The issue asks to choose the time integrator *by measurement*: SUNDIALS IDA through
-scikit-sundae, or the hand-written variable-order NDF/BDF of ``drainage_model/stepper.py``.
+scikit-sundae, or the hand-written variable-order NDF/BDF of ``drainage_model/solver/stepper.py``.
 This script is that measurement. In one process, with every BLAS pinned to one thread
 (scipy's, numpy's *and the OpenBLAS that scikit-sundae bundles*, which is loaded only when
 ``sksundae`` is imported -- so it is imported before the limit is applied), it integrates the
@@ -78,9 +78,9 @@ import sksundae.ida  # noqa: F401  (loads scikit-sundae's bundled OpenBLAS befor
 from sksundae.ida import IDA
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from drainage_model.parameters import Scenario
-from drainage_model.simulation import output_times, simulate
-from drainage_model.stepper import DrainageSolver
+from drainage_model.scenario.parameters import Scenario
+from drainage_model.solver.simulation import output_times, simulate
+from drainage_model.solver.stepper import DrainageSolver
 
 RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 IDA_EXTRA_RTOLS = (1e-3, 3e-4)
@@ -283,7 +283,7 @@ def main(argv=None) -> None:
 
     print("Measurement for the choice of time integrator (issue: 'choose by measurement'): "
           f"SUNDIALS IDA via scikit-sundae {getattr(sksundae, '__version__', '?')} vs our "
-          "NDF/BDF (drainage_model.stepper)")
+          "NDF/BDF (drainage_model.solver.stepper)")
     print(f"machine: {platform.processor() or platform.machine()}, python "
           f"{platform.python_version()}, numpy {np.__version__}; BLAS threads: {pools}")
     print(f"errors vs our solver at rtol {REF_RTOL:g} (atol {REF_ATOL:g} m) on the same grid; "

@@ -17,8 +17,8 @@ import time
 
 import numpy as np
 
-from drainage_model.parameters import Scenario
-from drainage_model.simulation import simulate
+from drainage_model.scenario.parameters import Scenario
+from drainage_model.solver.simulation import simulate
 
 
 def with_numerics(s: Scenario, **kw) -> Scenario:

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from drainage_model.parameters import Scenario
-from drainage_model.rigid_reference import rigid_spring_finite_disk
-from drainage_model.simulation import simulate
+from drainage_model.physics.rigid_reference import rigid_spring_finite_disk
+from drainage_model.scenario.parameters import Scenario
+from drainage_model.solver.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = Scenario.default()

@@ -7,9 +7,9 @@ and a thin coating) it measures
 
 * our solver (DrainageSolver, variable-order NDF, default stretched grid) across rtol
   1e-4..1e-9 and 100 / 200 / 400 radial nodes: wall time (cold: elastic matrix built; warm:
-  served by drainage_model.elastic_cache) and the maximum errors over the run of the central
+  served by drainage_model.physics.elastic_cache) and the maximum errors over the run of the central
   gap (nm) and of the force (relative to max |F|);
-* the paper's algorithm (drainage_model.picard_scheme, 500 uniform nodes, dt_hat = 0.00667,
+* the paper's algorithm (drainage_model.solver.picard_scheme, 500 uniform nodes, dt_hat = 0.00667,
   0.01 nm iteration tolerance): the lab's adaptive under-relaxed fixed point ("adaptive",
   the paper's method) and the coupled-linear-solve variant ("coupled"); for Fig. 4b h_s = 35
   nm also dt_hat/2 and dt_hat/4.
@@ -52,11 +52,12 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 
 threadpool_limits(limits=1, user_api="blas")
 
-from drainage_model import elastic_cache as ec  # noqa: E402
-from drainage_model.parameters import Scenario  # noqa: E402
-from drainage_model.picard_scheme import PAPER_DT_HAT, simulate_picard  # noqa: E402
-from drainage_model.simulation import simulate  # noqa: E402
-from drainage_model.stepper import DrainageSolver, default_grid  # noqa: E402
+from drainage_model.physics import elastic_cache as ec  # noqa: E402
+from drainage_model.physics.elastic_operator import elastic_matrix_for  # noqa: E402
+from drainage_model.scenario.parameters import Scenario  # noqa: E402
+from drainage_model.solver.picard_scheme import PAPER_DT_HAT, simulate_picard  # noqa: E402
+from drainage_model.solver.simulation import simulate  # noqa: E402
+from drainage_model.solver.stepper import DrainageSolver, default_grid  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 GAP_TARGET = 0.05e-9  # (b): central-gap error target, m
@@ -98,7 +99,7 @@ def build_time(s: Scenario, repeat: int) -> float:
     for _ in range(repeat):
         ec.clear_cache()
         t0 = time.perf_counter()
-        ec.cached_elastic_matrix_for(s, g)
+        elastic_matrix_for(s, g)
         best = min(best, time.perf_counter() - t0)
     return best
 
@@ -107,7 +108,7 @@ def run_ndf(s: Scenario):
     """One warm run (elastic matrix from the cache, which the caller has filled)."""
     t0 = time.perf_counter()
     g = default_grid(s)
-    K = ec.cached_elastic_matrix_for(s, g)
+    K = elastic_matrix_for(s, g)
     res = simulate(s, solver=DrainageSolver(s, grid=g, elastic_matrix=K))
     return time.perf_counter() - t0, res
 
@@ -179,7 +180,7 @@ def cost_growth(s: Scenario, nodes, repeat: int) -> list[dict]:
         build = build_time(sn, repeat)
         g = default_grid(sn)
         t0 = time.perf_counter()
-        ec.cached_elastic_matrix_for(sn, g)
+        elastic_matrix_for(sn, g)
         hit = time.perf_counter() - t0
         warm, res = timed_ndf(sn, repeat)
         A = np.random.default_rng(0).standard_normal((n - 1, n - 1)) + n * np.eye(n - 1)
@@ -198,7 +199,7 @@ def cost_growth(s: Scenario, nodes, repeat: int) -> list[dict]:
 
 def profile_summary(s: Scenario, runs: int = 10) -> list[tuple[str, float]]:
     g = default_grid(s)
-    K = ec.cached_elastic_matrix_for(s, g)
+    K = elastic_matrix_for(s, g)
     pr = cProfile.Profile()
     pr.enable()
     for _ in range(runs):

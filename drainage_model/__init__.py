@@ -9,11 +9,11 @@ Entry points: :func:`load_scenario`, :func:`simulate` (returns a :class:`Result`
 stepping object :class:`DrainageSolver` for adapters (FMUs, co-simulation masters).
 """
 
-from .errors import ParameterError, ScenarioFileError
-from .parameters import Apparatus, Coating, Fluid, Geometry, Numerics, Protocol, Scenario
-from .scenario_io import load_scenario, scenario_from_dict
-from .simulation import Profile, Result, simulate
-from .stepper import ContactEvent, DrainageSolver, DrainageSolverError, Outputs
+from .scenario.errors import ParameterError, ScenarioFileError
+from .scenario.parameters import Apparatus, Coating, Fluid, Geometry, Numerics, Protocol, Scenario
+from .scenario.toml_io import load_scenario, scenario_from_dict
+from .solver.simulation import Profile, Result, simulate
+from .solver.stepper import ContactEvent, DrainageSolver, DrainageSolverError, Outputs
 
 __all__ = [
     "Apparatus", "Coating", "ContactEvent", "DrainageSolver", "DrainageSolverError", "Fluid",

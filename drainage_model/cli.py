@@ -8,9 +8,9 @@ Commands:
 * ``drainage show [SCENARIO.toml]``: validate a scenario and print it (TOML, SI units) with its
   dimensionless groups.
 * ``drainage build-ssp [--output DIR] [--fmu-dir DIR]``: pack the SSP systems
-  (:mod:`drainage_model.ssp_build`).
+  (:mod:`drainage_model.cosim.ssp_build`).
 * ``drainage cosim SYSTEM.ssp --engine libcosim|fmpy|omsimulator --step 0.1s
-  [--parameter-set NAME] [--output DIR]``: run an SSP system (:mod:`drainage_model.ssp_run`).
+  [--parameter-set NAME] [--output DIR]``: run an SSP system (:mod:`drainage_model.cosim.ssp_run`).
 
 Exit status: 0 on success, 2 for invalid input (bad parameter, malformed scenario file,
 unreadable file or unwritable output: one line ``drainage: error: <message>`` on stderr, no
@@ -27,9 +27,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from .errors import ParameterError
-from .parameters import Scenario
-from .units import format_quantity
+from .scenario.errors import ParameterError
+from .scenario.parameters import Scenario
+from .scenario.units import format_quantity
 
 PROG = "drainage"
 EXIT_OK = 0
@@ -50,7 +50,7 @@ class CommandError(Exception):
 def _load(path: str | None) -> Scenario:
     if path is None:
         return Scenario.default()
-    from .scenario_io import load_scenario
+    from .scenario.toml_io import load_scenario
 
     return load_scenario(path)
 
@@ -120,7 +120,7 @@ def _describe_scenario(s: Scenario) -> str:
 
 
 def format_summary(result: Any) -> str:
-    """Multi-line summary of a :class:`~drainage_model.simulation.Result` in user units."""
+    """Multi-line summary of a :class:`~drainage_model.solver.simulation.Result` in user units."""
     s = result.scenario
     rows: list[tuple[str, str]] = []
     if len(result.time):
@@ -164,8 +164,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     out_dir = Path(args.output) if args.output is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)  # fail before a long run, not after
-    from .simulation import simulate
-    from .stepper import DrainageSolverError
+    from .solver.simulation import simulate
+    from .solver.stepper import DrainageSolverError
 
     bar = None
     if not args.quiet and sys.stderr.isatty():
@@ -179,7 +179,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             bar.close()
     written = []
     if out_dir is not None:
-        from .output_csv import write_profiles, write_timeseries
+        from .scenario.csv_io import write_profiles, write_timeseries
 
         for name, writer in (("timeseries.csv", write_timeseries),
                              ("profiles.csv", write_profiles)):
@@ -195,7 +195,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_show(args: argparse.Namespace) -> int:
     """``drainage show``: validate a scenario, print it in SI with its dimensionless groups."""
-    from .scenario_io import scenario_to_toml
+    from .scenario.toml_io import scenario_to_toml
 
     scenario = _load(args.scenario)
     d = scenario.dimensionless()
@@ -208,7 +208,7 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     """``drainage build-fmus``: build the three FMI 2.0 co-simulation FMUs with pythonfmu."""
-    from .fmu_build import build_fmus
+    from .cosim.fmu_build import build_fmus
 
     paths = build_fmus(args.output)
     if not args.quiet:
@@ -229,8 +229,8 @@ def _require(module: str, command: str) -> None:
 def cmd_figures(args: argparse.Namespace) -> int:
     """``drainage figures``: draw the paper's figures (model counterparts) as PNGs."""
     _require("matplotlib", "figures")
-    from .figures import facts_json, make_figures
-    from .stepper import DrainageSolverError
+    from .science.figures import facts_json, make_figures
+    from .solver.stepper import DrainageSolverError
 
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
@@ -258,7 +258,8 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 def cmd_fit(args: argparse.Namespace) -> int:
     """``drainage fit``: fit the shifted plane (and optionally E) to measured curves."""
-    from .fitting import (
+    from .scenario.units import to_si
+    from .science.fitting import (
         FitError,
         ModelRunError,
         fit_curves,
@@ -267,7 +268,6 @@ def cmd_fit(args: argparse.Namespace) -> int:
         read_curve,
         write_fit_json,
     )
-    from .units import to_si
 
     out_dir = Path(args.output) if args.output is not None else None
     if out_dir is not None:
@@ -315,7 +315,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     """``drainage sweep``: run a parameter grid or list on Dask, gather one table."""
     for module in ("distributed", "xarray", "netCDF4", "tqdm"):
         _require(module, "sweep")
-    from .sweep import (
+    from .science.sweep import (
         SchedulerError,
         load_sweep,
         run_sweep,
@@ -344,7 +344,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_build_ssp(args: argparse.Namespace) -> int:
     """``drainage build-ssp``: pack the SSP systems (building missing FMUs first)."""
-    from .ssp_build import build_ssp
+    from .cosim.ssp_build import build_ssp
 
     try:
         paths = build_ssp(args.output, args.fmu_dir)
@@ -358,8 +358,8 @@ def cmd_build_ssp(args: argparse.Namespace) -> int:
 
 def cmd_cosim(args: argparse.Namespace) -> int:
     """``drainage cosim``: run an SSP system on a co-simulation engine."""
-    from .ssp_run import EngineUnavailable, SystemInputError, read_system, run_system
-    from .units import to_si
+    from .cosim.ssp_run import EngineUnavailable, SystemInputError, read_system, run_system
+    from .scenario.units import to_si
 
     step = to_si(args.step, "time", "--step") if args.step is not None else None
     if step is not None and not step > 0:
@@ -379,7 +379,7 @@ def cmd_cosim(args: argparse.Namespace) -> int:
                            EXIT_SOLVER_FAILED) from None
     written = []
     if out_dir is not None:
-        from .output_csv import write_timeseries
+        from .scenario.csv_io import write_timeseries
 
         path = out_dir / "timeseries.csv"
         write_timeseries(result, path)
@@ -457,7 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     fmus.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     fmus.set_defaults(func=cmd_build_fmus)
 
-    from .figures import FIGURES  # light: matplotlib is imported only when drawing
+    from .science.figures import FIGURES  # light: matplotlib is imported only when drawing
 
     figs = sub.add_parser("figures", help="draw the paper's figures (model counterparts)",
                           description="Simulate the cases of Wang & Frechette (2018) Figs. 3a, "

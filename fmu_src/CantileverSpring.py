@@ -17,8 +17,8 @@ import math
 
 from pythonfmu import DefaultExperiment
 
-from drainage_model.errors import ParameterError
-from drainage_model.fmi_support import NEVER, GuardedSlave
+from drainage_model.cosim.fmi_support import NEVER, GuardedSlave
+from drainage_model.scenario.errors import ParameterError
 
 
 class CantileverSpring(GuardedSlave):

@@ -20,8 +20,8 @@ seen by the drainage FMU as a staircase: an O(step) coupling error.
 
 from pythonfmu import DefaultExperiment
 
-from drainage_model.errors import ParameterError
-from drainage_model.fmi_support import NEVER, GuardedSlave
+from drainage_model.cosim.fmi_support import NEVER, GuardedSlave
+from drainage_model.scenario.errors import ParameterError
 
 
 class DriveMotor(GuardedSlave):

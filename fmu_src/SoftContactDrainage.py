@@ -1,11 +1,11 @@
 """SoftContactDrainage: the stratified EHD drainage model as an FMI 2.0 co-simulation FMU.
 
-A thin adapter over :class:`drainage_model.stepper.DrainageSolver` (Wang & Frechette 2018,
+A thin adapter over :class:`drainage_model.solver.stepper.DrainageSolver` (Wang & Frechette 2018,
 eq. 1-7: Reynolds film flow with a shifted no-slip plane, elastic coating, and the spring
 balance ``k S = F`` of eq. 6, which stays inside this FMU because it is a stiff algebraic
 coupling).
 
-Parameters are the scenario keys of :mod:`drainage_model.scenario_io` with their table prefix
+Parameters are the scenario keys of :mod:`drainage_model.scenario.toml_io` with their table prefix
 (``geometry.sphere_radius``, ``coating.model``, ..., ``numerics.on_contact``; SI, ``fixed``;
 defaults = the paper's Fig. 4b case), except ``numerics.outer_radius = 0`` which means the
 default ``0.1 R``. The ``protocol`` table is replaced by the inputs:
@@ -28,7 +28,7 @@ roll back and continue bit-identically.
 from pythonfmu import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from drainage_model.fmi_support import GuardedSlave, drainage_parameters, drainage_scenario
+from drainage_model.cosim.fmi_support import GuardedSlave, drainage_parameters, drainage_scenario
 
 _OUTPUTS = (
     ("central_gap", "Real", "m", "film thickness h(r = 0, t)"),
@@ -99,7 +99,7 @@ class SoftContactDrainage(GuardedSlave):
     # -- GuardedSlave hooks -----------------------------------------------------------------------
 
     def _initialize(self) -> None:
-        from drainage_model.stepper import DrainageSolver
+        from drainage_model.solver.stepper import DrainageSolver
 
         values = {p["name"]: self.param(p["name"]) for p in drainage_parameters()}
         scenario = drainage_scenario(values, self.input("drive_velocity"))
@@ -148,6 +148,6 @@ class SoftContactDrainage(GuardedSlave):
             return got.shape in ((0, 0), (n, n))
         if key == "solver/piv":
             return got.shape in ((0,), (n,))
-        from drainage_model.bdf_tables import MAX_ORDER
+        from drainage_model.solver.bdf_tables import MAX_ORDER
 
         return got.ndim == 2 and got.shape[1] == n and got.shape[0] <= MAX_ORDER + 1

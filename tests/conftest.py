@@ -85,7 +85,7 @@ def pytest_unconfigure(config: pytest.Config) -> None:
 
 # ------------------------------------------------------------------ a stand-in simulation result
 class FakeProfile:
-    """Shape of ``drainage_model.simulation.Profile`` as far as the output code uses it."""
+    """Shape of ``drainage_model.solver.simulation.Profile`` as far as the output code uses it."""
 
     def __init__(self, time: float, r, gap, pressure, deformation) -> None:
         self.time = time
@@ -98,7 +98,7 @@ class FakeContact:
 
 
 class FakeResult:
-    """A tiny object with the fields of ``drainage_model.simulation.Result`` (no solver)."""
+    """A tiny object with the fields of ``drainage_model.solver.simulation.Result`` (no solver)."""
 
     def __init__(self, scenario, n: int = 7, contact: bool = False) -> None:
         rng = np.random.default_rng(1234)
@@ -131,7 +131,7 @@ class FakeResult:
 @pytest.fixture
 def fake_result():
     """Factory ``fake_result(scenario=None, n=7, contact=False)`` of :class:`FakeResult`."""
-    from drainage_model.parameters import Scenario
+    from drainage_model.scenario.parameters import Scenario
 
     def make(scenario=None, n: int = 7, contact: bool = False) -> FakeResult:
         return FakeResult(Scenario.default() if scenario is None else scenario, n, contact)

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 
 from drainage_model import cli
-from drainage_model.output_csv import read_profiles, read_scenario_header, read_timeseries
-from drainage_model.parameters import Scenario
-from drainage_model.scenario_io import load_scenario, scenario_from_dict, tomllib
+from drainage_model.scenario.csv_io import read_profiles, read_scenario_header, read_timeseries
+from drainage_model.scenario.parameters import Scenario
+from drainage_model.scenario.toml_io import load_scenario, scenario_from_dict, tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -25,7 +25,7 @@ EXAMPLES = ROOT / "examples"
 
 @pytest.fixture
 def fake_simulate(monkeypatch, fake_result):
-    """Replace ``drainage_model.simulation`` by a stub module; returns the list of calls."""
+    """Replace ``drainage_model.solver.simulation`` by a stub module; returns the list of calls."""
     calls = []
 
     def simulate(scenario, *, progress=None):
@@ -34,9 +34,9 @@ def fake_simulate(monkeypatch, fake_result):
             progress(0.5 * scenario.protocol.end_time, scenario.protocol.end_time)
         return fake_result(scenario)
 
-    module = types.ModuleType("drainage_model.simulation")
+    module = types.ModuleType("drainage_model.solver.simulation")
     module.simulate = simulate
-    monkeypatch.setitem(sys.modules, "drainage_model.simulation", module)
+    monkeypatch.setitem(sys.modules, "drainage_model.solver.simulation", module)
     return calls
 
 
@@ -111,14 +111,14 @@ def test_summary_with_contact(fake_result):
 
 
 def test_solver_failure_is_one_line_exit_1(monkeypatch, capsys):
-    from drainage_model.stepper import DrainageSolverError
+    from drainage_model.solver.stepper import DrainageSolverError
 
     def simulate(scenario, *, progress=None):
         raise DrainageSolverError("numerics.max_steps = 10 reached at t = 1.5 s")
 
-    module = types.ModuleType("drainage_model.simulation")
+    module = types.ModuleType("drainage_model.solver.simulation")
     module.simulate = simulate
-    monkeypatch.setitem(sys.modules, "drainage_model.simulation", module)
+    monkeypatch.setitem(sys.modules, "drainage_model.solver.simulation", module)
     assert cli.main(["run"]) == 1
     err = capsys.readouterr().err
     assert err == "drainage: error: solver failed: numerics.max_steps = 10 reached at t = 1.5 s\n"
@@ -232,9 +232,9 @@ def test_help_lists_the_commands():
 
 # ---------------------------------------------------------------- end to end (real solver)
 def _simulation_module():
-    # Skip ONLY while drainage_model.simulation does not import (the solver core is being
+    # Skip ONLY while drainage_model.solver.simulation does not import (the solver core is being
     # written at the same time as the CLI). The lead removes this skip once it lands.
-    return pytest.importorskip("drainage_model.simulation")
+    return pytest.importorskip("drainage_model.solver.simulation")
 
 
 def test_end_to_end_rigid_run_writes_csv(tmp_path):

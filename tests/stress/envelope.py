@@ -26,10 +26,12 @@ Invariants checked on every run (:func:`run_case`):
   output), to ``VOLUME_TOL_PER_RTOL * rtol`` of ``pi r_max^2 max(h0, motor travel)``;
 * the step sequence does not depend on the output times (the volume check runs twice);
 * bounded work: ``numerics.max_steps`` and a wall-time limit (a callback after each step);
-  hitting either is a *clear error* (:class:`~drainage_model.stepper.DrainageSolverError` with a
+  hitting either is a *clear error* (:class:`~drainage_model.solver.stepper.DrainageSolverError`
+  with a
   message that names the bound), recorded, never a hang.
 
-A refusal at construction (:class:`~drainage_model.errors.ParameterError`, e.g. the cost bound of
+A refusal at construction (:class:`~drainage_model.scenario.errors.ParameterError`, e.g. the cost
+bound of
 the full layered kernel, which names ``coating.thickness``) is an accepted outcome ("refused").
 """
 
@@ -42,8 +44,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.integrate import simpson
 
-from drainage_model.errors import ParameterError
-from drainage_model.parameters import (
+from drainage_model.scenario.errors import ParameterError
+from drainage_model.scenario.parameters import (
     Apparatus,
     Coating,
     Fluid,
@@ -52,7 +54,7 @@ from drainage_model.parameters import (
     Protocol,
     Scenario,
 )
-from drainage_model.stepper import DrainageSolver, DrainageSolverError
+from drainage_model.solver.stepper import DrainageSolver, DrainageSolverError
 
 #: atol = ATOL_PER_RTOL * rtol * h0 (the defaults, atol = 1e-12 m at rtol = 1e-6, are
 #: atol = 0.5 rtol h0 for the Fig. 4b gap).
@@ -280,7 +282,8 @@ def run_case(case: Case, *, wall_limit: float = 30.0, check_volume: bool = True,
     stepping does not depend on the output times; checked) and samples the integrator's dense
     output at 3 Gauss-Legendre points inside every step, which integrates the inflow through
     ``r_max`` step by step to the order of the method."""
-    from drainage_model.stepper import default_grid, elastic_matrix_for
+    from drainage_model.physics.elastic_operator import elastic_matrix_for
+    from drainage_model.solver.stepper import default_grid
 
     wall0 = time.perf_counter()
     if volume_tol is None:

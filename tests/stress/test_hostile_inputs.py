@@ -1,7 +1,7 @@
 """Hostile inputs through every door (issue 6): each gets a clear, one-line message that names
 the parameter. The catalogue is ``docs/hostile_inputs.md`` (door, input, expected answer,
-test); inputs already covered by tests/test_parameters.py, tests/test_scenario_io.py,
-tests/test_cli.py, tests/fmu/ and tests/ssp/ are listed there by test name, not repeated here.
+test); inputs already covered by tests/scenario/test_parameters.py, tests/scenario/test_scenario_io.py,
+tests/test_cli.py, tests/cosim/fmu/ and tests/cosim/ssp/ are listed there by test name, not repeated here.
 
 Doors: the Python API (dataclasses, :class:`DrainageSolver`), scenario files through the CLI
 (``drainage run``/``show``, in-process like tests/test_cli.py), the SoftContactDrainage FMU
@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 from drainage_model import cli
-from drainage_model.errors import ParameterError
-from drainage_model.parameters import Coating, Numerics, Protocol, Scenario
-from drainage_model.stepper import STATE_VERSION, DrainageSolver, DrainageSolverError
+from drainage_model.scenario.errors import ParameterError
+from drainage_model.scenario.parameters import Coating, Numerics, Protocol, Scenario
+from drainage_model.solver.stepper import STATE_VERSION, DrainageSolver, DrainageSolverError
 
 NAN, INF = math.nan, math.inf
 SMALL = {"radial_nodes": 60, "rtol": 1e-5}
@@ -100,7 +100,7 @@ def test_api_infinite_target_time_is_refused():
 
 def test_api_step_budget_through_simulate():
     with pytest.raises(DrainageSolverError, match=r"^numerics\.max_steps = 3 reached at t = "):
-        from drainage_model.simulation import simulate
+        from drainage_model.solver.simulation import simulate
 
         simulate(small(numerics={"max_steps": 3}))
 
@@ -216,15 +216,15 @@ def test_cli_scenario_path_is_a_directory(tmp_path, capsys):
 # ================================================================================== FMU
 @pytest.fixture(scope="session")
 def drainage_fmu(tmp_path_factory) -> Path:
-    """SoftContactDrainage.fmu, built once for this folder (tests/fmu builds its own set)."""
-    from drainage_model.fmu_build import build_fmus
+    """SoftContactDrainage.fmu, built once for this folder (tests/cosim/fmu builds its own set)."""
+    from drainage_model.cosim.fmu_build import build_fmus
 
     return build_fmus(tmp_path_factory.mktemp("stress_fmu"), ["SoftContactDrainage"])[0]
 
 
 @pytest.fixture
 def fmu_slave(drainage_fmu):
-    sys.path.insert(0, str(Path(__file__).parents[1] / "fmu"))
+    sys.path.insert(0, str(Path(__file__).parents[1] / "cosim" / "fmu"))
     from fmu_helpers import Slave
 
     made = []
@@ -336,9 +336,9 @@ def ssp_hostile_runs(drainage_fmu, tmp_path_factory):
     import subprocess
     from concurrent.futures import ThreadPoolExecutor
 
-    from drainage_model.fmu_build import FMU_NAMES, build_fmus
-    from drainage_model.ssp_build import _zip_bytes, package_files
-    from drainage_model.ssp_run import available_engines
+    from drainage_model.cosim.fmu_build import FMU_NAMES, build_fmus
+    from drainage_model.cosim.ssp_build import _zip_bytes, package_files
+    from drainage_model.cosim.ssp_run import available_engines
 
     fmu_dir = drainage_fmu.parent
     given = os.environ.get("DRAINAGE_SSP_FMU_DIR")

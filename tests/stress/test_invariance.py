@@ -29,9 +29,9 @@ from envelope import Case, with_
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drainage_model.scenario_io import load_scenario
-from drainage_model.simulation import simulate
-from drainage_model.stepper import DrainageSolver
+from drainage_model.scenario.toml_io import load_scenario
+from drainage_model.solver.simulation import simulate
+from drainage_model.solver.stepper import DrainageSolver
 
 TOL = 1e-9
 N_OUT = 40
@@ -254,7 +254,7 @@ def test_other_units_through_a_scenario_file(tmp_path, name, units):
 
 @pytest.mark.parametrize("scale", SCALES[:2], ids=["scale0", "scale1"])
 def test_rigid_scalar_shortcut_is_invariant_too(scale):
-    """simulate() runs a rigid wall as a scalar ODE (drainage_model/rigid_shortcut.py)."""
+    """simulate() runs a rigid wall as a scalar ODE (drainage_model/solver/rigid_shortcut.py)."""
     case = PROBLEMS["rigid-spring-contact"]
     ref = run_dimensionless(case, stepping=False)
     d = differences(run_dimensionless(scaled(case, *scale), stepping=False), ref)

@@ -26,10 +26,10 @@ from envelope import FIG4B, Case, run_case, with_
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
-from drainage_model.errors import ParameterError
-from drainage_model.parameters import Scenario
-from drainage_model.simulation import simulate
-from drainage_model.stepper import DrainageSolver, DrainageSolverError
+from drainage_model.scenario.errors import ParameterError
+from drainage_model.scenario.parameters import Scenario
+from drainage_model.solver.simulation import simulate
+from drainage_model.solver.stepper import DrainageSolver, DrainageSolverError
 
 BASE = Case(nodes=60)
 

@@ -1,0 +1,501 @@
+"""Parameter sweeps run in parallel on Dask (``dask.distributed``).
+
+Sweep file (TOML)::
+
+    name = "thickness"                 # optional; default: the file name without .toml
+    base = "fig4b.toml"                # optional scenario file, relative to this file
+                                       # (default: the built-in Fig. 4b scenario)
+    [fixed]                            # optional: dotted parameters set in every case
+    "numerics.radial_nodes" = 120
+    [grid]                             # optional: the Cartesian product of these lists
+    "coating.thickness" = ["30 um", "54 um", "147 um"]
+    "fluid.shifted_plane" = ["0 nm", "35 nm"]
+    [[cases]]                          # optional: a list of cases (dotted parameters,
+    name = "half-space"                #  and an optional scenario name)
+    "coating.model" = "half_space"
+
+Keys are the dotted parameter names of :func:`~drainage_model.scenario.toml_io.scenario_from_flat`
+(quoted, ``"coating.thickness"``, or as TOML dotted keys, ``coating.thickness``); values are SI
+numbers or unit strings. The scenarios are ``cases x grid`` (either may be absent), each applied
+on top of ``base`` + ``[fixed]``; every scenario is validated before anything runs.
+
+Each scenario runs in a Dask task (:func:`run_case`) with BLAS pinned to one thread
+(threadpoolctl, on every worker and inside the task). The results are gathered into
+
+* ``sweep.csv``: one row per scenario: ``case``, ``name``, the swept parameters (SI) and
+  :data:`SUMMARY_COLUMNS`;
+* ``sweep.nc`` (xarray, netCDF4): the time series ``(case, sample)`` and the profiles
+  ``(case, profile, node)``, NaN-padded, with the summary and swept parameters along ``case``
+  and every scenario as TOML text (``scenario_toml``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import math
+import os
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..scenario.errors import ParameterError, ScenarioFileError
+
+__all__ = [
+    "SUMMARY_COLUMNS",
+    "SUMMARY_UNITS",
+    "SchedulerError",
+    "SweepSpec",
+    "SweepResult",
+    "load_sweep",
+    "sweep_from_dict",
+    "run_case",
+    "run_sweep",
+    "write_table",
+    "write_netcdf",
+]
+
+PathLike = str | os.PathLike[str]
+
+SUMMARY_COLUMNS: tuple[str, ...] = (
+    "status", "final_central_gap", "min_gap", "min_gap_radius", "max_force", "shape_class",
+    "dimple_onset_time", "contact_time", "wall_time", "steps",
+)
+SUMMARY_UNITS: dict[str, str] = {
+    "status": "", "final_central_gap": "m", "min_gap": "m", "min_gap_radius": "m",
+    "max_force": "N", "shape_class": "", "dimple_onset_time": "s", "contact_time": "s",
+    "wall_time": "s", "steps": "",
+}
+SERIES = ("central_gap", "hydrodynamic_force", "separation", "spring_deflection",
+          "motor_position", "minimum_gap", "minimum_gap_radius", "central_deformation")
+SERIES_UNITS = {"time": "s", "central_gap": "m", "hydrodynamic_force": "N", "separation": "m",
+                "spring_deflection": "m", "motor_position": "m", "minimum_gap": "m",
+                "minimum_gap_radius": "m", "central_deformation": "m"}
+_TOP_LEVEL = ("name", "base", "fixed", "grid", "cases")
+
+
+# ------------------------------------------------------------------------------ sweep files
+@dataclass
+class SweepSpec:
+    """A validated sweep: its ``scenarios`` and, per scenario, the dotted ``values`` given in
+    the file; ``swept`` lists the dotted names that vary (file order)."""
+
+    name: str
+    base: Any
+    scenarios: list[Any]
+    values: list[dict[str, Any]]
+    swept: list[str]
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        dotted = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, dotted + "."))
+        else:
+            out[dotted] = value
+    return out
+
+
+def sweep_from_dict(data: Mapping[str, Any], *, root: PathLike = ".",
+                    default_name: str = "sweep", source: str | None = None) -> SweepSpec:
+    """Build a :class:`SweepSpec` from the parsed TOML (see the module docstring). ``root``:
+    directory that ``base`` is relative to. Errors are :class:`ScenarioFileError` /
+    :class:`ParameterError` naming the key (prefixed with ``source``)."""
+    from ..scenario.parameters import Scenario
+    from ..scenario.toml_io import load_scenario, scenario_from_flat
+
+    where = f"{source}: " if source else ""
+
+    def fail(key: str, message: str) -> ScenarioFileError:
+        return ScenarioFileError(key, where + message, value=key)
+
+    for key in data:
+        if key not in _TOP_LEVEL:
+            raise fail(key, f"unknown key {key!r} in a sweep file (valid: "
+                            f"{', '.join(_TOP_LEVEL)})")
+    name = data.get("name", default_name)
+    if not isinstance(name, str) or not name.strip():
+        raise fail("name", "'name' must be a non-empty string")
+    base_path = data.get("base")
+    if base_path is None:
+        base = Scenario.default()
+    elif isinstance(base_path, str):
+        path = Path(root) / base_path
+        try:
+            base = load_scenario(path)
+        except FileNotFoundError:
+            raise fail("base", f"base scenario file not found: {path}") from None
+    else:
+        raise fail("base", "'base' must be the path of a scenario file")
+    fixed = data.get("fixed", {})
+    grid = data.get("grid", {})
+    cases = data.get("cases", [{}])
+    if not isinstance(fixed, Mapping):
+        raise fail("fixed", "'fixed' must be a table ([fixed])")
+    if not isinstance(grid, Mapping):
+        raise fail("grid", "'grid' must be a table ([grid])")
+    if not isinstance(cases, list) or not all(isinstance(c, Mapping) for c in cases):
+        raise fail("cases", "'cases' must be an array of tables ([[cases]])")
+    if not cases:
+        raise fail("cases", "'cases' is empty")
+    fixed = _flatten(fixed)
+    grid = _flatten(grid)
+    for key, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise fail(f"grid.{key}", f"grid.{key} must be a non-empty list of values")
+    try:
+        base = scenario_from_flat(fixed, base=base) if fixed else base
+    except ParameterError as exc:
+        raise exc.with_source(source) if source else exc from None
+    flat_cases = [_flatten(c) for c in cases]
+    swept: list[str] = []
+    for c in flat_cases:
+        for key in c:
+            if key != "name" and key not in swept:
+                swept.append(key)
+    for key in grid:
+        if key not in swept:
+            swept.append(key)
+    grid_keys = list(grid)
+    combos = list(itertools.product(*(grid[k] for k in grid_keys))) if grid_keys else [()]
+    scenarios, values = [], []
+    for case in flat_cases:
+        for combo in combos:
+            v = {k: case[k] for k in case if k != "name"}
+            v.update(zip(grid_keys, combo, strict=True))
+            i = len(scenarios)
+            label = case.get("name")
+            scen_name = f"{name}-{i:03d}" if label is None else (
+                str(label) if len(combos) == 1 else f"{label}-{i:03d}")
+            try:
+                scenarios.append(scenario_from_flat({**v, "name": scen_name}, base=base))
+            except ParameterError as exc:
+                msg = f"case {i} ({scen_name}): {exc}"
+                raise ScenarioFileError(exc.name, where + msg, value=exc.value) from None
+            values.append(v)
+    return SweepSpec(name=name, base=base, scenarios=scenarios, values=values, swept=swept)
+
+
+def load_sweep(path: PathLike) -> SweepSpec:
+    """Read and validate a sweep TOML file (see the module docstring)."""
+    from ..scenario.toml_io import tomllib
+
+    path = Path(path)
+    with open(path, "rb") as fh:
+        raw = fh.read()
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ScenarioFileError(str(path), f"{path}: malformed TOML: {exc}",
+                                value=str(path)) from None
+    return sweep_from_dict(data, root=path.parent, default_name=path.stem, source=str(path))
+
+
+# --------------------------------------------------------------------------------- one case
+def _pin_blas() -> None:
+    """Limit BLAS/OpenMP pools of this process to one thread (used on every worker)."""
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ[var] = "1"
+    import scipy.linalg  # noqa: F401  (load scipy's BLAS first)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1)
+
+
+def run_case(scenario) -> dict[str, Any]:
+    """Simulate one scenario (on a worker) and return its summary and arrays (plain numpy and
+    Python types). A solver failure gives ``status = "failed: ..."`` and NaN outputs."""
+    from threadpoolctl import threadpool_limits
+
+    from ..solver.simulation import simulate
+    from ..solver.stepper import DrainageSolverError
+    from .figures import OBSERVABLE_DEPTH
+
+    wall0 = time.perf_counter()
+    with threadpool_limits(limits=1, user_api="blas"):
+        try:
+            res = simulate(scenario, track_shape=True, min_dimple_depth=OBSERVABLE_DEPTH)
+        except (DrainageSolverError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            summary = {c: math.nan for c in SUMMARY_COLUMNS}
+            summary.update(status=f"failed: {' '.join(str(exc).split())}", shape_class="",
+                           wall_time=time.perf_counter() - wall0, steps=0)
+            return {"summary": summary, "series": None, "profiles": None,
+                    "worker_pid": os.getpid()}
+    shapes = np.asarray(res.shape_classes or [], dtype=object)
+    not_convex = np.nonzero(shapes != "convex")[0]
+    i_min = int(np.argmin(res.minimum_gap)) if res.time.size else 0
+    summary = {
+        "status": "ok",
+        "final_central_gap": float(res.central_gap[-1]),
+        "min_gap": float(res.minimum_gap[i_min]),
+        "min_gap_radius": float(res.minimum_gap_radius[i_min]),
+        "max_force": float(np.max(res.hydrodynamic_force)),
+        "shape_class": str(res.shape_class),
+        "dimple_onset_time": float(res.time[not_convex[0]]) if not_convex.size else math.nan,
+        "contact_time": math.nan if res.contact is None else float(res.contact.time),
+        "wall_time": float(res.stats["wall_time"]),
+        "steps": int(res.stats.get("steps", 0)),
+    }
+    series = {"time": res.time, **{k: getattr(res, k) for k in SERIES}}
+    profiles = {
+        "time": np.array([p.time for p in res.profiles]),
+        "r": res.profiles[0].r if res.profiles else np.zeros(0),
+        "gap": np.array([p.gap for p in res.profiles]),
+        "pressure": np.array([p.pressure for p in res.profiles]),
+        "deformation": np.array([p.deformation for p in res.profiles]),
+        "shape_class": [p.shape_class for p in res.profiles],
+    }
+    return {"summary": summary, "series": series, "profiles": profiles,
+            "worker_pid": os.getpid()}
+
+
+# ------------------------------------------------------------------------------- the sweep
+@dataclass
+class SweepResult:
+    """Outputs of :func:`run_sweep` in case order, with timing."""
+
+    spec: SweepSpec
+    outputs: list[dict[str, Any]]
+    workers: int
+    compute_time: float       # first submission to last result (s)
+    total_time: float         # including cluster start and shutdown (s)
+    scheduler: str = ""
+    worker_pids: list[int] = field(default_factory=list)
+
+    @property
+    def throughput(self) -> float:
+        """Scenarios per second of compute time."""
+        return len(self.outputs) / self.compute_time if self.compute_time > 0 else math.inf
+
+    @property
+    def n_failed(self) -> int:
+        return sum(1 for o in self.outputs if o["summary"]["status"] != "ok")
+
+
+class SchedulerError(RuntimeError):
+    """The Dask scheduler given by address cannot be reached."""
+
+
+try:  # dask is an optional dependency (the "science" extra)
+    from distributed import WorkerPlugin as _WorkerPluginBase
+except ImportError:  # pragma: no cover - without dask the sweep cannot run anyway
+    _WorkerPluginBase = object
+
+
+class PinBlasPlugin(_WorkerPluginBase):
+    """Dask worker plugin: pin BLAS to one thread when a worker starts (or joins later)."""
+
+    name = "drainage-pin-blas"
+
+    def setup(self, worker) -> None:
+        _pin_blas()
+
+
+@contextlib.contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None, *,
+                connect_timeout: str = "20s"):
+    """A ``dask.distributed.Client``: connected to ``scheduler`` (an address such as
+    ``tcp://host:8786``) or to a fresh ``LocalCluster`` of ``workers`` single-threaded worker
+    processes (default: the CPU count). Closed (and the cluster shut down) on exit."""
+    import logging
+
+    from dask.distributed import Client, LocalCluster
+
+    logging.getLogger("distributed").setLevel(logging.WARNING)
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=connect_timeout)
+        except (OSError, TimeoutError) as exc:
+            raise SchedulerError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
+                                 f"{' '.join(str(exc).split())}") from None
+        with client:
+            yield client
+        return
+    n = workers or os.cpu_count() or 1
+    env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                      dashboard_address=None, env=env, silence_logs=logging.WARNING) \
+            as cluster, Client(cluster) as client:
+        yield client
+
+
+def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | None = None,
+              client=None, progress: bool | None = None, stream=None) -> SweepResult:
+    """Run every scenario of ``spec`` as a Dask task and gather the results in case order.
+
+    ``client``: an existing ``dask.distributed.Client`` to use (not closed here); otherwise
+    one is made by :func:`dask_client` from ``workers`` / ``scheduler``. ``progress``: draw a
+    tqdm bar on ``stream`` (default stderr); ``None`` means "if the stream is a terminal"."""
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    stream = sys.stderr if stream is None else stream
+    total0 = time.perf_counter()
+    ctx = contextlib.nullcontext(client) if client is not None else dask_client(workers,
+                                                                                scheduler)
+    with ctx as cl:
+        cl.register_plugin(PinBlasPlugin(), name=PinBlasPlugin.name)
+        info = cl.scheduler_info()
+        n_workers = len(info.get("workers", {}))
+        t0 = time.perf_counter()
+        futures = cl.map(run_case, spec.scenarios, pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        outputs: list[dict | None] = [None] * len(futures)
+        disable = (not getattr(stream, "isatty", lambda: False)()) if progress is None \
+            else not progress
+        with tqdm(total=len(futures), desc=f"sweep {spec.name}", unit="case", file=stream,
+                  disable=disable, leave=False) as bar:
+            for fut in as_completed(futures):
+                outputs[index[fut.key]] = fut.result()
+                bar.update(1)
+        compute = time.perf_counter() - t0
+        address = cl.scheduler.address if cl.scheduler is not None else ""
+    pids = sorted({o["worker_pid"] for o in outputs if o is not None})
+    return SweepResult(spec=spec, outputs=outputs, workers=n_workers, compute_time=compute,
+                       total_time=time.perf_counter() - total0, scheduler=str(address),
+                       worker_pids=pids)
+
+
+# ---------------------------------------------------------------------------------- outputs
+def _swept_values(result: SweepResult) -> dict[str, list[Any]]:
+    from ..scenario.toml_io import flatten_scenario
+
+    flats = [flatten_scenario(s) for s in result.spec.scenarios]
+    return {k: [f[k] for f in flats] for k in result.spec.swept}
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return "nan" if math.isnan(value) else repr(value)
+    if isinstance(value, (tuple, list)):
+        return '"' + " ".join(_cell(v) for v in value) + '"'
+    text = str(value)
+    if any(ch in text for ch in ',"\n'):
+        text = '"' + text.replace('"', '""') + '"'
+    return text
+
+
+def write_table(result: SweepResult, path: PathLike) -> Path:
+    """``sweep.csv``: ``#`` comment lines (title, units), then one row per scenario."""
+    from ..scenario.toml_io import parameter_specs
+
+    units = {s.name: s.unit for s in parameter_specs()}
+    swept = _swept_values(result)
+    cols = ["case", "name", *swept, *SUMMARY_COLUMNS]
+    unit_of = {"case": "", "name": "", **{k: units.get(k, "") for k in swept}, **SUMMARY_UNITS}
+    path = Path(path)
+    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+        fh.write(f"# drainage-model sweep {result.spec.name!r}: {len(result.outputs)} "
+                 f"scenarios, {result.workers} workers, {result.compute_time:.3f} s\n")
+        fh.write("# units: " + ", ".join(f"{c} [{unit_of[c]}]" for c in cols if unit_of[c])
+                 + "\n")
+        fh.write(",".join(cols) + "\n")
+        for i, (scen, out) in enumerate(zip(result.spec.scenarios, result.outputs,
+                                            strict=True)):
+            row = [i, scen.name, *(swept[k][i] for k in swept),
+                   *(out["summary"][c] for c in SUMMARY_COLUMNS)]
+            fh.write(",".join(_cell(v) for v in row) + "\n")
+    return path
+
+
+def _pad(arrays: Sequence[np.ndarray | None], shape_tail: tuple[int, ...] = ()) -> np.ndarray:
+    n = max((a.shape[0] for a in arrays if a is not None), default=0)
+    out = np.full((len(arrays), n, *shape_tail), np.nan)
+    for i, a in enumerate(arrays):
+        if a is not None and a.size:
+            out[(i, slice(0, a.shape[0]), *(slice(0, s) for s in a.shape[1:]))] = a
+    return out
+
+
+def to_dataset(result: SweepResult):
+    """The sweep as an ``xarray.Dataset`` (the content of ``sweep.nc``)."""
+    import xarray as xr
+
+    from ..scenario.toml_io import scenario_to_toml
+
+    outs = result.outputs
+    n = len(outs)
+    series = [o["series"] for o in outs]
+    profs = [o["profiles"] for o in outs]
+    data: dict[str, Any] = {}
+    for key in ("time", *SERIES):
+        data[key] = (("case", "sample"),
+                     _pad([None if s is None else np.asarray(s[key], float) for s in series]),
+                     {"units": SERIES_UNITS[key]})
+    n_node = max((p["r"].size for p in profs if p is not None), default=0)
+    r = np.full((n, n_node), np.nan)
+    for i, p in enumerate(profs):
+        if p is not None:
+            r[i, : p["r"].size] = p["r"]
+    data["r"] = (("case", "node"), r, {"units": "m", "long_name": "radial node position"})
+    data["profile_time"] = (("case", "profile"),
+                            _pad([None if p is None else p["time"] for p in profs]),
+                            {"units": "s"})
+    for key, unit in (("gap", "m"), ("pressure", "Pa"), ("deformation", "m")):
+        arrs = [None if p is None or not len(p["time"]) else np.asarray(p[key], float)
+                for p in profs]
+        data[f"profile_{key}"] = (("case", "profile", "node"), _pad(arrs, (n_node,)),
+                                  {"units": unit})
+    n_prof = data["profile_time"][1].shape[1]
+    shapes = np.full((n, n_prof), "", dtype=object)
+    for i, p in enumerate(profs):
+        if p is not None:
+            shapes[i, : len(p["shape_class"])] = p["shape_class"]
+    data["profile_shape_class"] = (("case", "profile"), shapes)
+    for col in SUMMARY_COLUMNS:
+        vals = [o["summary"][col] for o in outs]
+        if col in ("status", "shape_class"):
+            arr = np.array([str(v) for v in vals], dtype=object)
+        elif col == "steps":
+            arr = np.array([int(v) if not (isinstance(v, float) and math.isnan(v)) else -1
+                            for v in vals], dtype=np.int64)
+        else:
+            arr = np.array(vals, dtype=float)
+        data[col] = (("case",), arr, {"units": SUMMARY_UNITS[col]} if SUMMARY_UNITS[col]
+                     else {})
+    data["scenario_toml"] = (("case",), np.array([scenario_to_toml(s)
+                                                  for s in result.spec.scenarios],
+                                                 dtype=object))
+    coords: dict[str, Any] = {"case": np.arange(n),
+                              "name": ("case", np.array([s.name for s in result.spec.scenarios],
+                                                        dtype=object))}
+    for key, vals in _swept_values(result).items():
+        arr = np.array(vals, dtype=object if any(isinstance(v, str) or v is None
+                                                 for v in vals) else float)
+        if arr.dtype == object:
+            arr = np.array(["none" if v is None else str(v) for v in vals], dtype=object)
+        coords[key] = ("case", arr)
+    ds = xr.Dataset(data, coords=coords,
+                    attrs={"title": f"drainage-model sweep {result.spec.name}",
+                           "swept_parameters": " ".join(result.spec.swept),
+                           "workers": result.workers,
+                           "compute_time_s": result.compute_time})
+    return ds
+
+
+def write_netcdf(result: SweepResult, path: PathLike) -> Path:
+    """``sweep.nc`` (netCDF4 via xarray): see :func:`to_dataset`."""
+    path = Path(path)
+    to_dataset(result).to_netcdf(path, engine="netcdf4")
+    return path
+
+
+def summary_text(result: SweepResult) -> str:
+    """A few lines for the terminal: cases, failures, timing, throughput."""
+    lines = [f"sweep {result.spec.name!r}: {len(result.outputs)} scenarios on "
+             f"{result.workers} worker(s) in {result.compute_time:.2f} s "
+             f"({result.throughput:.3g} scenarios/s; {result.total_time:.2f} s with cluster "
+             f"start-up)"]
+    if result.n_failed:
+        lines.append(f"  {result.n_failed} scenario(s) failed (see the status column)")
+    return "\n".join(lines)
+

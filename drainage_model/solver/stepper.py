@@ -1,0 +1,711 @@
+"""The stepping solver of the drainage model: one object the CLI, the FMUs and the benchmarks drive.
+
+Model (Wang & Frechette 2018, SI units). Unknowns: the nodal pressures ``p`` (``p = 0`` at
+``r_max``). The gap is a *forward* map of ``p`` (NUMERICS.md §2.2 item 1; the elastic matrix is
+applied, never inverted):
+
+.. math::  h = h_0 - X_m(t) + \\frac{W^T p}{k} + \\frac{r^2}{2R} + K p
+           \\;=\\; h_{base} - X_m(t) + C p,   \\qquad  C = K + k^{-1}\\,\\mathbf 1 W^T
+
+(eq. 6: ``k S = F = W^T p``, ``S = h - h_0 + X_m - w`` at the centre; eq. 3-5: ``w = K p``).
+``X_m(t) = \\int V dt`` is the motor displacement (positive = approach). Reynolds (eq. 2) in
+finite-volume form ``A_i dh_i/dt = (L(h) p)_i`` becomes the index-1 DAE with constant mass matrix
+
+.. math::  C \\dot p = A^{-1} L(h(p, t))\\, p + V(t) \\mathbf 1 .
+
+Time integration: variable-order (1-5), variable-step NDF/BDF (Shampine & Reichelt 1997, the
+ode15s family) with the constant, possibly singular mass matrix ``C`` and full Newton on the dense
+Jacobian ``J = A^{-1}(L + (\\partial L/\\partial h \\, p) C)`` (LU reused across steps while Newton
+converges; NUMERICS.md §2.2 items 3-4). The local error is controlled on the gap,
+``|err h_i| <= atol + rtol (h_i + h_s)`` in the max norm, since ``err h = C err p``, and on the
+pressure, ``|err p_i| <= max(rtol, 1e-6) max(max |p|, peak |p| so far, 3 eta R V/(h0 + h_s)^2)``,
+which keeps the force controlled where the gap barely feels the pressure (``C p << rtol h``).
+
+Contract (cf. scipy ``OdeSolver``):
+
+* ``advance_to(t)`` integrates from ``self.t`` to exactly ``t`` (``t >= self.t``). It returns
+  early only at a terminal contact event (``numerics.on_contact = "stop"``): then ``self.t`` is
+  the contact time and ``self.contact`` describes it.
+* ``set_drive_velocity(v)`` / ``set_motor_stop(flag)`` may be called between calls; a change
+  is a discontinuity, and the integrator restarts from the current state at order 1.
+* ``get_state()`` returns every piece of internal state as numpy arrays; ``set_state()``
+  restores it so that the continuation is bit-identical.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg.lapack import dgetrf, dgetrs
+from scipy.optimize import brentq
+
+from ..physics.elastic_operator import elastic_matrix_for
+from ..physics.lubrication import LubricationOperator, Mobility
+from ..physics.radial_grid import RadialGrid, stretched_grid
+from . import bdf_tables as bt
+from .blas_threads import limit_blas_threads
+
+NEWTON_MAXITER = 4
+# The LU of C - c J is kept while c stays within this ratio of the c it was built with (as
+# SUNDIALS IDA does); the Newton correction is then rescaled by 2/(1 + c_LU/c).
+LU_REUSE_MIN, LU_REUSE_MAX = 0.6, 1.0 / 0.6
+MIN_FACTOR = 0.2
+# The error test (and Newton) also bound the pressure, relative to max(max |p|, p_ref), so that
+# the force is controlled where C p << rtol h (large gaps with a stiff spring; prescribed motion
+# into a stiff coating). Its relative tolerance is never below 1e-6: the pressure solve cannot
+# attain much better at the film contrasts of a closing film (measured: 1e-8 makes Newton stall
+# on rounding at h(0) = 0.08 nm, (h_max/h_min)^3 ~ 1e18, rigid sphere on the spring, hs = 0),
+# and 1e-6 of the force is far below what a surface-force experiment resolves.
+RTOL_PRESSURE_MIN = 1e-6
+MAX_FACTOR = 10.0
+STATE_VERSION = 2
+
+
+def _lu_factor(a: np.ndarray):
+    """LAPACK getrf without scipy's wrapper checks (they cost ~20 % of a run at N ~ 200)."""
+    lu, piv, info = dgetrf(a, overwrite_a=True)
+    if info < 0:
+        raise ValueError(f"dgetrf: illegal argument {-info}")
+    return lu, piv  # info > 0 (exactly singular): Newton fails and the step is reduced
+
+
+def _lu_solve(lu_piv, b: np.ndarray) -> np.ndarray:
+    x, info = dgetrs(lu_piv[0], lu_piv[1], b)
+    if info != 0:
+        raise ValueError(f"dgetrs: illegal argument {-info}")
+    return x
+
+
+class DrainageSolverError(RuntimeError):
+    """The integration could not proceed (step too small, step budget exhausted, ...)."""
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """First time the minimum gap reached zero, and where."""
+
+    time: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """Scalar outputs at the solver's current time (SI)."""
+
+    time: float
+    central_gap: float
+    hydrodynamic_force: float
+    separation: float
+    spring_deflection: float
+    motor_position: float
+    minimum_gap: float
+    minimum_gap_radius: float
+    central_deformation: float
+    contact: bool
+
+
+def default_grid(scenario) -> RadialGrid:
+    """Stretched grid: ~60 % of the panels within 2.5 sqrt(R h0) (the contact/dimple zone)."""
+    R = scenario.geometry.sphere_radius
+    h0 = scenario.apparatus.initial_gap
+    r_max = scenario.outer_radius
+    fine = 2.5 * math.sqrt(R * h0)
+    return stretched_grid(r_max, scenario.numerics.radial_nodes - 1, min(fine, r_max))
+
+
+class DrainageSolver:
+    """Adaptive implicit integrator of the stratified EHD drainage model (see module doc)."""
+
+    def __init__(self, scenario, *, grid: RadialGrid | None = None,
+                 elastic_matrix: np.ndarray | None = None):
+        limit_blas_threads()
+        self.scenario = scenario
+        g, ap, fl, nm = scenario.geometry, scenario.apparatus, scenario.fluid, scenario.numerics
+        self.grid = grid if grid is not None else default_grid(scenario)
+        r = self.grid.r
+        n = r.size - 1  # pressure unknowns (p_N = 0)
+        self.n = n
+        K = elastic_matrix if elastic_matrix is not None else elastic_matrix_for(scenario,
+                                                                                 self.grid)
+        if K.shape != (n + 1, n + 1):
+            raise ValueError(f"elastic matrix has shape {K.shape}, expected {(n + 1, n + 1)}")
+        self.K = K[:, :n]
+        self.W = self.grid.force_weights[:n]
+        k = ap.spring_constant
+        self.inv_k = 0.0 if math.isinf(k) else 1.0 / k
+        self.C_full = self.K + self.inv_k * np.outer(np.ones(n + 1), self.W)
+        self.C = self.C_full[:n]
+        self.A = self.grid.volumes[:n]
+        self.base_gap = ap.initial_gap + r**2 / (2.0 * g.sphere_radius)
+        self.h0 = ap.initial_gap
+        self.hs = fl.shifted_plane
+        self.lub = LubricationOperator(
+            self.grid, Mobility(fl.viscosity, fl.shifted_plane, fl.slip_length, fl.slip_walls),
+            g.sphere_radius)
+        self.rtol = nm.rtol
+        self.atol = nm.atol
+        self._rtol_p = max(self.rtol, RTOL_PRESSURE_MIN)
+        self._p_per_velocity = 3.0 * fl.viscosity * g.sphere_radius / (self.h0 + self.hs)**2
+        self.on_contact = nm.on_contact
+        self.max_steps = nm.max_steps
+        self.algebraic = (scenario.coating.model == "rigid") and self.inv_k == 0.0
+        # Contact: min h = 0. Without a shifted plane the continuous film never closes
+        # (the drag diverges); a gap within atol of zero is then taken as contact.
+        self.contact_gap = 0.0 if self.hs > 0 else self.atol
+        self.newton_tol = max(10 * np.finfo(float).eps / self.rtol, min(0.03, self.rtol**0.5))
+        # motor: X_m(t) = x_seg + V_eff (t - t_seg)
+        self._V = float(scenario.protocol.drive_velocity)
+        self._stopped = False
+        self._t_seg = 0.0
+        self._x_seg = 0.0
+        self.t = 0.0
+        self.contact: ContactEvent | None = None
+        self.terminated = False
+        self.stats = dict(steps=0, rejected_steps=0, newton_iterations=0, nfev=0, njev=0,
+                          lu_decompositions=0, error_estimate=0.0)
+        self._D = np.zeros((bt.MAX_ORDER + 3, n))
+        self._order = 1
+        self._n_equal = 0
+        self._J: np.ndarray | None = None
+        self._jac_current = False
+        self._LU = None
+        self._c_LU = 0.0
+        V = abs(self._V)
+        tau = (self.h0 + self.hs) / V if V > 0 else 1.0
+        self._h_abs = 1e-4 * tau * math.sqrt(self.rtol)
+        self._last = None  # (t_old, t_new, h, order, D) of the last accepted step
+        # floor of the pressure tolerance: max |p| over the accepted steps, and at least the
+        # Reynolds pressure of the scenario's drive velocity (the FMU may start at V = 0)
+        self._p_peak = self._p_per_velocity * abs(self._V)
+        if self.algebraic:
+            self._D[0] = self._algebraic_pressure(0.0)
+
+    # ------------------------------------------------------------------ model pieces
+    @property
+    def drive_velocity(self) -> float:
+        return self._V
+
+    @property
+    def motor_stopped(self) -> bool:
+        return self._stopped
+
+    @property
+    def pressure(self) -> np.ndarray:
+        return self._D[0].copy()
+
+    def _v_eff(self) -> float:
+        return 0.0 if self._stopped else self._V
+
+    def motor_position(self, t: float) -> float:
+        """Motor displacement ``X_m(t) = int_0^t V dt`` (positive = towards the coating)."""
+        return self._x_seg + self._v_eff() * (t - self._t_seg)
+
+    def gap(self, t: float, p: np.ndarray, motor_position: float | None = None) -> np.ndarray:
+        """``h(r_i)`` at all nodes, including ``r_max`` (motor position from the current
+        segment unless given)."""
+        xm = self.motor_position(t) if motor_position is None else motor_position
+        return self.base_gap - xm + self.C_full @ p
+
+    def _rhs(self, t: float, p: np.ndarray, h: np.ndarray | None = None) -> np.ndarray:
+        if h is None:
+            h = self.gap(t, p)
+        self.stats["nfev"] += 1
+        return self.lub.apply(h, p) / self.A + self._v_eff()
+
+    def _jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
+        h = self.gap(t, p)
+        (lower, diag, upper), (qm, qd, qp, n) = self.lub.jacobian_parts(h, p)
+        Cf = self.C_full
+        J = qd[:, None] * Cf[:n] + qp[:, None] * Cf[1:n + 1]
+        J[1:] -= qm[1:, None] * Cf[:n - 1]
+        idx = np.arange(n)
+        J[idx, idx] += diag
+        J[idx[:-1], idx[:-1] + 1] += upper
+        J[idx[:-1] + 1, idx[:-1]] += lower
+        J /= self.A[:, None]
+        self.stats["njev"] += 1
+        return J
+
+    def _fresh_jacobian(self, t: float, p: np.ndarray) -> bool:
+        """Jacobian at the trial point (LU invalidated); False (and no Jacobian kept) when the
+        point left the model (h + hs <= 0 makes it NaN): the caller then shrinks the step."""
+        J = self._jacobian(t, p)
+        self._LU = None
+        if not np.all(np.isfinite(J)):
+            self._J = None
+            self._jac_current = False
+            return False
+        self._J = J
+        self._jac_current = True
+        return True
+
+    def _algebraic_pressure(self, t: float) -> np.ndarray:
+        """Rigid wall, infinitely stiff spring: ``L(h(t)) p = -A V`` (no dynamics in p)."""
+        h = self.gap(t, np.zeros(self.n))
+        if np.min(h) + self.hs <= 0:
+            raise DrainageSolverError(
+                f"gap closed at t = {t:.6g} s under prescribed motion (rigid wall, k = inf)")
+        (lower, diag, upper), _ = self.lub.jacobian_parts(h, np.zeros(self.n))
+        from scipy.linalg import solve_banded
+
+        ab = np.zeros((3, self.n))
+        ab[0, 1:] = upper
+        ab[1] = diag
+        ab[2, :-1] = lower
+        return solve_banded((1, 1), ab, -self.A * self._v_eff())
+
+    def _h_scale(self, h: np.ndarray) -> np.ndarray:
+        return self.atol + self.rtol * np.maximum(h + self.hs, 0.0)
+
+    def _p_scale(self, p_max: float) -> float:
+        """Pressure tolerance ``max(rtol, RTOL_PRESSURE_MIN) max(p_max, p_peak, p_V)``
+        (``p_max = max |p|``): relative to the pressure, floored by the largest pressure of the
+        run so far (a pressure decaying through zero, e.g. a hold after retraction, needs an
+        absolute floor) and by ``p_V = 3 eta R |V| / (h0 + h_s)^2``, the Reynolds central
+        pressure at the start of an approach, for the current and the scenario's V (inf: no
+        pressure term while there has been neither pressure nor drive)."""
+        p_ref = max(p_max, self._p_peak, self._p_per_velocity * abs(self._v_eff()))
+        return self._rtol_p * p_ref if p_ref > 0 else math.inf
+
+    def _error_norm(self, e: np.ndarray, h_scale: np.ndarray, p_scale: float,
+                    Ce: np.ndarray | None = None) -> float:
+        """Max norm of a pressure-space error ``e``: mapped onto the gap (err h = C e; pass
+        ``Ce`` if computed), and on the pressure itself, so the force stays controlled where
+        C p << rtol h (large gaps with a stiff spring, prescribed motion into a stiff coating).
+        Used by the error test, the order selection and Newton's convergence test."""
+        if Ce is None:
+            Ce = self.C_full @ e
+        return max(float(np.max(np.abs(Ce) / h_scale)), float(np.max(np.abs(e))) / p_scale)
+
+    # ------------------------------------------------------------------ discontinuities
+    def _restart(self) -> None:
+        self._order = 1
+        self._D[1:] = 0.0
+        self._n_equal = 0
+        self._LU = None
+        self._last = None
+
+    def set_drive_velocity(self, v: float) -> None:
+        """Set the motor's drive velocity (m/s, positive = approach) from now on."""
+        v = float(v)
+        if not math.isfinite(v):
+            raise ValueError(f"drive_velocity = {v} m/s is invalid: must be finite")
+        if v == self._V:
+            return
+        self._x_seg = self.motor_position(self.t)
+        self._t_seg = self.t
+        jump = abs(v - self._V) if not self._stopped else 0.0
+        self._V = v
+        if jump > 0:
+            self._discontinuity(jump)
+
+    def set_motor_stop(self, stopped: bool) -> None:
+        """Halt (True) or release (False) the motor; halted = constant-force drainage."""
+        if not isinstance(stopped, (bool, np.bool_)):
+            raise TypeError(f"motor_stop = {stopped!r} is invalid: must be a bool")
+        stopped = bool(stopped)
+        if stopped == self._stopped:
+            return
+        self._x_seg = self.motor_position(self.t)
+        self._t_seg = self.t
+        self._stopped = stopped
+        if self._V != 0.0:
+            self._discontinuity(abs(self._V))
+
+    def _discontinuity(self, jump: float) -> None:
+        if self.algebraic:
+            self._D[0] = self._algebraic_pressure(self.t)
+            return
+        self._restart()
+        hmin = float(np.min(self.gap(self.t, self._D[0]))) + self.hs
+        self._h_abs = min(self._h_abs, 1e-4 * max(hmin, self.atol) / jump * math.sqrt(self.rtol)
+                          * 1e2)
+
+    # ------------------------------------------------------------------ stepping
+    def _dense(self, t: float) -> np.ndarray:
+        """Pressure at ``t`` inside the last accepted step (BDF interpolating polynomial)."""
+        t_old, t_new, h, order, D = self._last
+        if t == t_new:
+            return D[0].copy()
+        w = bt.dense_weights(t, t_new, h, order)
+        return D[0] + w @ D[1:order + 1]
+
+    def _newton(self, t_new, y_pred, c, psi, scale, p_scale):
+        d = np.zeros(self.n)
+        y = y_pred.copy()
+        Cd = np.zeros(self.n)
+        Cpsi = self.C @ psi
+        dy_norm_old = None
+        converged = False
+        k = 0
+        for k in range(NEWTON_MAXITER):
+            # A trial point may leave the model (h + hs <= 0: NaN mobility) or meet a singular
+            # iteration matrix near a closed film: both are a failed iteration, never an error.
+            with np.errstate(all="ignore"):
+                f = self._rhs(t_new, y)
+                if not np.all(np.isfinite(f)):
+                    break
+                dy = _lu_solve(self._LU, c * f - Cpsi - Cd)
+                if c != self._c_LU:
+                    dy *= 2.0 / (1.0 + self._c_LU / c)
+                Cdy_full = self.C_full @ dy
+            if not np.all(np.isfinite(Cdy_full)):
+                break
+            dy_norm = self._error_norm(dy, scale, p_scale, Cdy_full)
+            rate = None if dy_norm_old is None else dy_norm / dy_norm_old
+            if rate is not None and (rate >= 1 or
+                                     rate**(NEWTON_MAXITER - k) / (1 - rate) * dy_norm
+                                     > self.newton_tol):
+                break
+            y += dy
+            d += dy
+            Cd += Cdy_full[:self.n]
+            if dy_norm == 0 or (rate is not None and rate / (1 - rate) * dy_norm
+                                < self.newton_tol):
+                converged = True
+                break
+            dy_norm_old = dy_norm
+        self.stats["newton_iterations"] += k + 1
+        if converged and np.min(self.gap(t_new, y)) + self.hs <= 0:
+            converged = False
+        return converged, k + 1, y, d
+
+    def _step(self, t_bound: float) -> None:
+        """One accepted step towards ``t_bound`` (never beyond it)."""
+        t = self.t
+        D = self._D
+        order = self._order
+        h_abs = self._h_abs
+        min_step = 10 * abs(np.nextafter(t, np.inf) - t)
+        clipped_from = None
+        while True:
+            if h_abs < min_step:
+                raise DrainageSolverError(
+                    f"step size {h_abs:.3g} s fell below the minimum at t = {t:.9g} s "
+                    f"(min gap {self._min_gap_now() * 1e9:.4g} nm){self._film_diagnosis()}")
+            t_new = t + h_abs
+            if t_new > t_bound - 0.05 * h_abs:
+                # land exactly on t_bound (stretch by <= 5 % to avoid a sliver step)
+                if clipped_from is None:
+                    clipped_from = h_abs
+                new_h = t_bound - t
+                bt.change_differences(D, order, new_h / h_abs)
+                self._n_equal = 0
+                h_abs = new_h
+                t_new = t_bound
+            h = t_new - t
+            y_pred = np.sum(D[:order + 1], axis=0)
+            h_pred = self.gap(t_new, y_pred)
+            scale = self._h_scale(h_pred)
+            psi = D[1:order + 1].T @ bt.GAMMA[1:order + 1] / bt.ALPHA[order]
+            c = h / bt.ALPHA[order]
+            converged = False
+            while not converged:
+                if self._J is None:
+                    if not self._fresh_jacobian(t_new, y_pred):
+                        break
+                if self._LU is None or not (LU_REUSE_MIN < c / self._c_LU < LU_REUSE_MAX):
+                    self._LU = _lu_factor(self.C - c * self._J)
+                    self._c_LU = c
+                    self.stats["lu_decompositions"] += 1
+                converged, n_iter, y_new, d = self._newton(
+                    t_new, y_pred, c, psi, scale, self._p_scale(float(np.max(np.abs(y_pred)))))
+                if not converged:
+                    if self._jac_current or not self._fresh_jacobian(t_new, y_pred):
+                        break
+            if not converged:
+                factor = 0.5
+                h_abs *= factor
+                bt.change_differences(D, order, factor)
+                self._n_equal = 0
+                self._LU = None
+                self.stats["rejected_steps"] += 1
+                continue
+            safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
+            h_new = self.gap(t_new, y_new)
+            scale = self._h_scale(h_new)
+            p_max = float(np.max(np.abs(y_new)))
+            p_scale = self._p_scale(p_max)
+            err_norm = self._error_norm(bt.ERROR_CONST[order] * d, scale, p_scale)
+            if err_norm > 1:
+                factor = max(MIN_FACTOR, safety * err_norm ** (-1 / (order + 1)))
+                h_abs *= factor
+                bt.change_differences(D, order, factor)
+                self._n_equal = 0
+                self.stats["rejected_steps"] += 1
+                continue
+            break
+        # accepted
+        self.stats["steps"] += 1
+        self._p_peak = max(self._p_peak, p_max)
+        self.stats["error_estimate"] = max(self.stats["error_estimate"], err_norm)
+        self._jac_current = False
+        self._n_equal += 1
+        t_old = t
+        self.t = t_new
+        D[order + 2] = d - D[order + 1]
+        D[order + 1] = d
+        for i in reversed(range(order + 1)):
+            D[i] += D[i + 1]
+        self._last = (t_old, t_new, h, order, D[:order + 1].copy())
+        self._h_abs = h_abs
+        if self._n_equal >= order + 1:
+            err_m = (self._error_norm(bt.ERROR_CONST[order - 1] * D[order], scale, p_scale)
+                     if order > 1 else np.inf)
+            err_p = (self._error_norm(bt.ERROR_CONST[order + 1] * D[order + 2], scale, p_scale)
+                     if order < bt.MAX_ORDER else np.inf)
+            norms = np.array([err_m, err_norm, err_p])
+            with np.errstate(divide="ignore"):
+                factors = norms ** (-1.0 / np.arange(order, order + 3))
+            order += int(np.argmax(factors)) - 1
+            factor = min(MAX_FACTOR, safety * float(np.max(factors)))
+            self._order = order
+            self._h_abs *= factor
+            bt.change_differences(D, order, factor)
+            self._n_equal = 0
+        elif clipped_from is not None and clipped_from > h_abs:
+            # the step was shortened only to land on t_bound: resume the natural size
+            factor = min(clipped_from / h_abs, MAX_FACTOR)
+            self._h_abs *= factor
+            bt.change_differences(D, order, factor)
+            self._n_equal = 0
+
+    def _min_gap_now(self) -> float:
+        return float(np.min(self.gap(self.t, self._D[0])))
+
+    def _film_diagnosis(self) -> str:
+        """Why the steps collapsed, when the cause is the film ``h + h_s`` closing to the
+        floating-point resolution of the gap (h is a sum of terms of size ~h0, so h + h_s
+        keeps only ``log10((h + h_s)/(eps h0))`` digits); else ``""``."""
+        p = self._D[0]
+        xm = self.motor_position(self.t)
+        film = self.gap(self.t, p) + self.hs
+        i = int(np.argmin(film))
+        scale = abs(self.base_gap[i]) + abs(xm) + abs(float(self.C_full[i] @ p)) + self.hs
+        resolution = np.finfo(float).eps * scale
+        if film[i] > 1e6 * resolution:
+            return ""
+        return (f": the film h + h_s = {film[i]:.3g} m at r = {self.grid.r[i] * 1e6:.4g} um is "
+                f"{film[i] / resolution:.3g} times the rounding unit of the gap there "
+                f"({resolution:.2g} m), so the drainage cannot be resolved further "
+                "(after contact with on_contact='continue' the film closes without limit: "
+                "stop at contact, or end the run earlier)")
+
+    def _locate_contact(self, t_old: float, t_new: float, p_new: np.ndarray, interp):
+        """If min h fell to ``contact_gap`` within the step, find the first such time on the
+        step's interpolant ``interp(t) -> p``, record :attr:`contact` and return
+        ``(t_c, p_c)``; else ``None``."""
+        h_c = self.contact_gap
+        if np.min(self.gap(t_new, p_new)) > h_c:
+            return None
+
+        def g(t: float) -> float:
+            return float(np.min(self.gap(t, interp(t)))) - h_c
+
+        t_c = t_new if g(t_old) <= 0 else brentq(g, t_old, t_new, xtol=1e-14 * max(1, t_new))
+        p_c = interp(t_c)
+        i = int(np.argmin(self.gap(t_c, p_c)))
+        self.contact = ContactEvent(time=t_c, radius=float(self.grid.r[i]))
+        return t_c, p_c
+
+    def _check_contact(self) -> bool:
+        """After a step: detect the first zero of min(h); return True if the run must stop."""
+        if self.contact is not None or self._last is None:
+            return False
+        t_old, t_new = self._last[0], self._last[1]
+        found = self._locate_contact(t_old, t_new, self._D[0], self._dense)
+        if found is None:
+            return False
+        t_c, p_c = found
+        if self.on_contact == "stop":
+            last = self._last
+            self.t = t_c
+            self._D[0] = p_c
+            self._restart()
+            self._last = last  # outputs up to t_c still come from the last step's polynomial
+            self.terminated = True
+            return True
+        return False
+
+    def integrate(self, t_end: float, t_eval=None, callback=None):
+        """Advance to ``t_end`` (exactly); return the pressures at the sorted ``t_eval`` times
+        in ``(self.t, t_end]`` reached before a terminal event, as ``(times, P)``."""
+        t_end = float(t_end)
+        if not math.isfinite(t_end):
+            raise ValueError(f"t = {t_end} s is invalid: must be a finite time >= {self.t} s")
+        if not t_end >= self.t:
+            raise ValueError(f"cannot integrate backwards: t = {t_end} < current {self.t}")
+        te = np.asarray([] if t_eval is None else t_eval, dtype=float)
+        if te.size and (not np.all(np.isfinite(te)) or np.any(np.diff(te) < 0)):
+            raise ValueError("t_eval must be finite and sorted in increasing order")
+        out_t, out_p = [], []
+        j = 0
+        while j < te.size and te[j] <= self.t:
+            if te[j] == self.t:
+                out_t.append(te[j])
+                out_p.append(self._D[0].copy())
+            j += 1
+        if self.terminated:
+            return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
+        if self.algebraic:
+            return self._integrate_algebraic(t_end, te, j, out_t, out_p)
+        while self.t < t_end:
+            if self.stats["steps"] >= self.max_steps:
+                raise DrainageSolverError(
+                    f"numerics.max_steps = {self.max_steps} reached at t = {self.t:.6g} s")
+            self._step(t_end)
+            stop = self._check_contact()
+            t_hi = self.t
+            while j < te.size and te[j] <= t_hi:
+                out_t.append(te[j])
+                out_p.append(self._dense(te[j]) if te[j] != t_hi else self._D[0].copy())
+                j += 1
+            if callback is not None:
+                callback(self.t, t_end)
+            if stop:
+                break
+        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
+
+    def _integrate_algebraic(self, t_end, te, j, out_t, out_p):
+        """Rigid wall, k = inf: D = h0 - X_m(t) is prescribed and p follows algebraically.
+
+        Contact is when D reaches ``contact_gap`` (0, or atol without a shifted plane), at
+        ``t_c = t_seg + (h0 - x_seg - contact_gap)/V``; with ``on_contact = "stop"`` no output
+        lies beyond it and the solver stops there."""
+        v = self._v_eff()
+        t_c = math.inf
+        if self.contact is None and v > 0:
+            t_c = self._t_seg + (self.h0 - self._x_seg - self.contact_gap) / v
+            t_c = max(t_c, self.t)
+        stop = self.on_contact == "stop" and t_c <= t_end
+        t_last = t_c if stop else t_end
+        while j < te.size and te[j] <= t_last:
+            out_t.append(te[j])
+            out_p.append(self._algebraic_pressure(te[j]))
+            j += 1
+        if t_c <= t_end:
+            self.contact = ContactEvent(time=t_c, radius=0.0)
+        self._D[0] = self._algebraic_pressure(t_last)
+        self.t = t_last
+        self.terminated = stop
+        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
+
+    def advance_to(self, t: float) -> None:
+        """Integrate to exactly ``t`` (or to a terminal contact event before it)."""
+        self.integrate(t)
+
+    # ------------------------------------------------------------------ outputs
+    def outputs_at(self, t: float, p: np.ndarray, motor_position: float | None = None
+                   ) -> Outputs:
+        """Scalar outputs for the pressure ``p`` at time ``t``."""
+        xm = self.motor_position(t) if motor_position is None else motor_position
+        h = self.gap(t, p, xm)
+        F = float(self.W @ p)
+        i = int(np.argmin(h))
+        w0 = float(self.K[0] @ p)
+        return Outputs(time=t, central_gap=float(h[0]), hydrodynamic_force=F,
+                       separation=self.h0 - xm + F * self.inv_k,
+                       spring_deflection=F * self.inv_k, motor_position=xm,
+                       minimum_gap=float(h[i]), minimum_gap_radius=float(self.grid.r[i]),
+                       central_deformation=w0,
+                       contact=self.contact is not None and self.contact.time <= t)
+
+    def outputs(self) -> Outputs:
+        return self.outputs_at(self.t, self._D[0])
+
+    def profile_at(self, t: float, p: np.ndarray, motor_position: float | None = None):
+        """``(r, h, p, w)`` at all nodes (``p(r_max) = 0``)."""
+        pf = np.append(p, 0.0)
+        return self.grid.r.copy(), self.gap(t, p, motor_position), pf, self.K @ p
+
+    def outer_flux(self, t: float, p: np.ndarray) -> float:
+        """Volume flow rate into the domain through r_max (m^3/s, all 2 pi)."""
+        return 2.0 * np.pi * self.lub.outer_flux(self.gap(t, p), p)
+
+    def film_volume(self, t: float, p: np.ndarray) -> float:
+        """``int 2 pi r h dr`` over the control volumes of the unknowns (discrete, exact)."""
+        return 2.0 * np.pi * float(self.A @ self.gap(t, p)[:self.n])
+
+    # ------------------------------------------------------------------ state
+    def get_state(self) -> dict[str, np.ndarray]:
+        """All internal state as numpy arrays (for FMU rollback and serialisation)."""
+        st = {
+            "version": np.array(STATE_VERSION),
+            "n": np.array(self.n),
+            "t": np.array(self.t),
+            "D": self._D.copy(),
+            "order": np.array(self._order),
+            "n_equal": np.array(self._n_equal),
+            "h_abs": np.array(self._h_abs),
+            "p_peak": np.array(self._p_peak),
+            "V": np.array(self._V),
+            "stopped": np.array(self._stopped),
+            "t_seg": np.array(self._t_seg),
+            "x_seg": np.array(self._x_seg),
+            "terminated": np.array(self.terminated),
+            "jac_current": np.array(self._jac_current),
+            "has_contact": np.array(self.contact is not None),
+            "contact": np.array([self.contact.time, self.contact.radius]
+                                if self.contact else [np.nan, np.nan]),
+            "stats": np.array([float(self.stats[k]) for k in _STAT_KEYS]),
+            "has_J": np.array(self._J is not None),
+            "J": self._J.copy() if self._J is not None else np.zeros((0, 0)),
+            "has_LU": np.array(self._LU is not None),
+            "c_LU": np.array(self._c_LU),
+            "LU": self._LU[0].copy() if self._LU is not None else np.zeros((0, 0)),
+            "piv": self._LU[1].copy() if self._LU is not None else np.zeros(0, dtype=np.int32),
+            "has_last": np.array(self._last is not None),
+            "last_t": np.array(self._last[:3] if self._last else [np.nan] * 3, dtype=float),
+            "last_order": np.array(self._last[3] if self._last else 0),
+            "last_D": self._last[4].copy() if self._last else np.zeros((0, self.n)),
+        }
+        return st
+
+    def set_state(self, st: dict[str, np.ndarray]) -> None:
+        """Restore a state from :meth:`get_state` (shapes are checked)."""
+        n = self.n
+        if int(st["version"]) != STATE_VERSION or int(st["n"]) != n:
+            raise ValueError("state does not match this solver (version or grid size)")
+        if st["D"].shape != self._D.shape:
+            raise ValueError("state array D has the wrong shape")
+        self.t = float(st["t"])
+        self._D = np.array(st["D"], dtype=float)
+        self._order = int(st["order"])
+        self._n_equal = int(st["n_equal"])
+        self._h_abs = float(st["h_abs"])
+        self._p_peak = float(st["p_peak"])
+        self._V = float(st["V"])
+        self._stopped = bool(st["stopped"])
+        self._t_seg = float(st["t_seg"])
+        self._x_seg = float(st["x_seg"])
+        self.terminated = bool(st["terminated"])
+        self._jac_current = bool(st["jac_current"])
+        c = st["contact"]
+        self.contact = ContactEvent(float(c[0]), float(c[1])) if bool(st["has_contact"]) else None
+        for k, v in zip(_STAT_KEYS, st["stats"], strict=True):
+            self.stats[k] = float(v) if k == "error_estimate" else int(v)
+        if bool(st["has_J"]):
+            if st["J"].shape != (n, n):
+                raise ValueError("state array J has the wrong shape")
+            self._J = np.array(st["J"], dtype=float)
+        else:
+            self._J = None
+        if bool(st["has_LU"]):
+            if st["LU"].shape != (n, n) or st["piv"].shape != (n,):
+                raise ValueError("state arrays LU/piv have the wrong shape")
+            self._LU = (np.array(st["LU"], dtype=float), np.array(st["piv"], dtype=np.int32))
+            self._c_LU = float(st["c_LU"])
+        else:
+            self._LU = None
+        if bool(st["has_last"]):
+            lt = st["last_t"]
+            self._last = (float(lt[0]), float(lt[1]), float(lt[2]), int(st["last_order"]),
+                          np.array(st["last_D"], dtype=float))
+        else:
+            self._last = None
+
+
+_STAT_KEYS = ("steps", "rejected_steps", "newton_iterations", "nfev", "njev",
+              "lu_decompositions", "error_estimate")

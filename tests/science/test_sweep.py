@@ -1,0 +1,224 @@
+"""``drainage sweep``: sweep files, one case on a worker, and a real 2-process LocalCluster.
+
+The cluster tests start a ``LocalCluster`` of two worker processes (processes=True) and close it
+through context managers; the scenarios are small (40 radial nodes, 40 s) so that the cluster
+start-up dominates.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from drainage_model import cli
+from drainage_model.scenario.errors import ParameterError
+from drainage_model.scenario.parameters import Scenario
+from drainage_model.science.sweep import (
+    SUMMARY_COLUMNS,
+    dask_client,
+    load_sweep,
+    run_case,
+    run_sweep,
+    sweep_from_dict,
+    to_dataset,
+    write_netcdf,
+    write_table,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+SMALL = {"numerics.radial_nodes": 40, "protocol.end_time": "40 s",
+         "protocol.profile_times": ["20 s", "40 s"], "protocol.output_interval": "1 s"}
+
+
+def small_sweep_file(tmp_path: Path) -> Path:
+    p = tmp_path / "small.toml"
+    p.write_text(textwrap.dedent("""\
+        name = "small"
+        [fixed]
+        "numerics.radial_nodes" = 40
+        "protocol.end_time" = "40 s"
+        "protocol.output_interval" = "1 s"
+        "protocol.profile_times" = ["20 s", "40 s"]
+        [grid]
+        coating.thickness = ["30 um", "147 um"]
+        "fluid.shifted_plane" = ["0 nm", "35 nm"]
+        """))
+    return p
+
+
+# ----------------------------------------------------------------------------- sweep files
+def test_grid_times_cases_with_units_and_nested_keys():
+    spec = sweep_from_dict({
+        "name": "t",
+        "fixed": {"numerics": {"radial_nodes": 50}},
+        "grid": {"coating": {"thickness": ["30 um", 54e-6]}, "fluid.shifted_plane": [0, "35 nm"]},
+        "cases": [{"name": "a"}, {"name": "hs", "coating.model": "half_space"}],
+    })
+    assert len(spec.scenarios) == 2 * 2 * 2
+    assert spec.swept == ["coating.model", "coating.thickness", "fluid.shifted_plane"]
+    assert [s.name for s in spec.scenarios][:2] == ["a-000", "a-001"]
+    assert all(s.numerics.radial_nodes == 50 for s in spec.scenarios)
+    th = [s.coating.thickness for s in spec.scenarios[:4]]
+    hs = [s.fluid.shifted_plane for s in spec.scenarios[:4]]
+    assert th == [30e-6, 30e-6, 54e-6, 54e-6] and hs == [0.0, 35e-9, 0.0, 35e-9]
+    assert {s.coating.model for s in spec.scenarios[4:]} == {"half_space"}
+    assert spec.scenarios[0].geometry == Scenario.default().geometry
+
+
+def test_cases_only_keep_their_names_and_base_is_relative(tmp_path):
+    (tmp_path / "b.toml").write_text('[geometry]\nsphere_radius = "15.5 mm"\n')
+    p = tmp_path / "s.toml"
+    p.write_text('base = "b.toml"\n[[cases]]\nname = "one"\n"fluid.viscosity" = "0.1 Pa*s"\n'
+                 '[[cases]]\n"fluid.viscosity" = 0.3\n')
+    spec = load_sweep(p)
+    assert spec.name == "s"
+    assert [s.name for s in spec.scenarios] == ["one", "s-001"]
+    assert [s.fluid.viscosity for s in spec.scenarios] == [0.1, 0.3]
+    assert all(s.geometry.sphere_radius == 0.0155 for s in spec.scenarios)
+
+
+@pytest.mark.parametrize("data, message", [
+    ({"grids": {}}, "unknown key 'grids'"),
+    ({"grid": {"coating.thicknes": [1e-5]}}, "did you mean 'coating.thickness'"),
+    ({"grid": {"coating.thickness": []}}, "non-empty list"),
+    ({"grid": {"coating.thickness": "54 um"}}, "non-empty list"),
+    ({"grid": {"coating.thickness": ["54 um", "-1 um"]}}, "case 1"),
+    ({"cases": []}, "'cases' is empty"),
+    ({"base": "missing.toml"}, "base scenario file not found"),
+    ({"fixed": {"protocol.end_time": "10 s"}}, "protocol.profile_times"),
+])
+def test_bad_sweep_files_name_the_problem(tmp_path, data, message):
+    with pytest.raises(ParameterError, match=message):
+        sweep_from_dict(data, root=tmp_path)
+
+
+def test_examples_are_valid():
+    for name, n in (("sweep_thickness.toml", 12), ("sweep_cases.toml", 8)):
+        spec = load_sweep(ROOT / "examples" / name)
+        assert len(spec.scenarios) == n
+
+
+# ------------------------------------------------------------------------------- one case
+def test_run_case_summary_matches_the_simulation():
+    from drainage_model.scenario.toml_io import scenario_from_flat
+    from drainage_model.science.figures import OBSERVABLE_DEPTH
+    from drainage_model.solver.simulation import simulate
+
+    s = scenario_from_flat({**SMALL, "protocol.end_time": "100 s", "coating.model":
+                            "half_space", "protocol.profile_times": ["100 s"]})
+    out = run_case(s)
+    ref = simulate(s, track_shape=True, min_dimple_depth=OBSERVABLE_DEPTH)
+    summ = out["summary"]
+    assert summ["status"] == "ok"
+    assert summ["final_central_gap"] == ref.central_gap[-1]
+    assert summ["max_force"] == ref.hydrodynamic_force.max()
+    assert summ["min_gap"] == ref.minimum_gap.min()
+    assert summ["shape_class"] == "dimple"
+    first = ref.time[[c != "convex" for c in ref.shape_classes]][0]
+    assert summ["dimple_onset_time"] == first
+    assert 60.0 < first < 90.0
+    assert math.isnan(summ["contact_time"])
+    np.testing.assert_array_equal(out["series"]["central_gap"], ref.central_gap)
+    np.testing.assert_array_equal(out["profiles"]["gap"][0], ref.profiles[0].gap)
+
+
+def test_run_case_reports_solver_failure_without_raising():
+    from drainage_model.scenario.toml_io import scenario_from_flat
+
+    out = run_case(scenario_from_flat({**SMALL, "numerics.max_steps": 3}))
+    assert out["summary"]["status"].startswith("failed: numerics.max_steps")
+    assert math.isnan(out["summary"]["final_central_gap"])
+    assert out["series"] is None
+
+
+# --------------------------------------------------------------------------- Dask cluster
+def _blas_threads() -> list[int]:
+    from threadpoolctl import threadpool_info
+
+    return [p["num_threads"] for p in threadpool_info() if p.get("user_api") == "blas"]
+
+
+def test_local_cluster_two_processes_pinned_blas_and_outputs(tmp_path):
+    spec = load_sweep(small_sweep_file(tmp_path))
+    with dask_client(workers=2) as client:
+        result = run_sweep(spec, client=client, progress=False)
+        threads = client.run(_blas_threads)
+    assert len(threads) == 2  # two worker processes
+    assert all(n and all(t == 1 for t in n) for n in threads.values()), threads
+    assert result.workers == 2 and result.n_failed == 0
+    assert len(result.worker_pids) == 2  # both processes did work
+    # results come back in case order and equal the in-process runs
+    for scen, out in zip(spec.scenarios, result.outputs, strict=True):
+        ref = run_case(scen)
+        assert out["summary"]["final_central_gap"] == ref["summary"]["final_central_gap"]
+    # thinner coating and shifted plane both thin the film (paper, Fig. 4)
+    gaps = [o["summary"]["final_central_gap"] for o in result.outputs]
+    assert gaps[1] < gaps[0] and gaps[3] < gaps[2] and gaps[0] < gaps[2]
+
+    table = write_table(result, tmp_path / "sweep.csv")
+    with open(table) as fh:
+        rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+    assert [r["name"] for r in rows] == [s.name for s in spec.scenarios]
+    assert list(rows[0])[:4] == ["case", "name", "coating.thickness", "fluid.shifted_plane"]
+    assert set(SUMMARY_COLUMNS) <= set(rows[0])
+    assert [float(r["coating.thickness"]) for r in rows] == [30e-6, 30e-6, 147e-6, 147e-6]
+    assert [float(r["final_central_gap"]) for r in rows] == gaps
+
+    import xarray as xr
+
+    path = write_netcdf(result, tmp_path / "sweep.nc")
+    with xr.open_dataset(path) as ds:
+        assert ds.sizes["case"] == 4 and ds.sizes["profile"] == 2 and ds.sizes["node"] == 40
+        np.testing.assert_array_equal(ds["final_central_gap"].values, gaps)
+        np.testing.assert_array_equal(ds["coating.thickness"].values,
+                                      [30e-6, 30e-6, 147e-6, 147e-6])
+        np.testing.assert_array_equal(ds["central_gap"].isel(case=2).values,
+                                      result.outputs[2]["series"]["central_gap"])
+        assert ds["profile_gap"].attrs["units"] == "m"
+        assert "[coating]" in str(ds["scenario_toml"].values[0])
+
+
+def test_cli_sweep_on_two_workers(tmp_path, capsys):
+    p = small_sweep_file(tmp_path)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(p), "-o", str(out), "-w", "2"]) == 0
+    text = capsys.readouterr().out
+    assert "4 scenarios on 2 worker(s)" in text and "scenarios/s" in text
+    assert (out / "sweep.csv").is_file() and (out / "sweep.nc").is_file()
+
+
+def test_cli_sweep_bad_file_is_one_line_exit_2(tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_text('[grid]\n"coating.thicknes" = ["30 um"]\n')
+    assert cli.main(["sweep", str(p), "-o", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("drainage: error: ") and err.count("\n") == 1
+    assert "did you mean 'coating.thickness'" in err
+
+
+def test_dataset_pads_runs_of_different_length():
+    """A failed case and a shorter run sit in the same arrays, NaN-padded."""
+    from drainage_model.scenario.toml_io import scenario_from_flat
+    from drainage_model.science.sweep import SweepResult, SweepSpec
+
+    a = scenario_from_flat({**SMALL, "name": "a"})
+    b = scenario_from_flat({**SMALL, "name": "b", "protocol.end_time": "30 s",
+                            "protocol.profile_times": ["30 s"]})
+    c = scenario_from_flat({**SMALL, "name": "c", "numerics.max_steps": 3})
+    spec = SweepSpec("pad", Scenario.default(), [a, b, c], [{}, {}, {}], [])
+    res = SweepResult(spec, [run_case(s) for s in (a, b, c)], workers=1, compute_time=1.0,
+                      total_time=1.0)
+    ds = to_dataset(res)
+    assert ds.sizes["sample"] == 41 and ds.sizes["profile"] == 2
+    times_b = ds["time"].values[1]
+    assert np.isnan(times_b[31:]).all() and not np.isnan(times_b[:31]).any()
+    assert np.isnan(ds["central_gap"].values[2]).all()
+    assert list(ds["status"].values[:2]) == ["ok", "ok"] and ds["status"].values[2].startswith(
+        "failed")
+    assert res.n_failed == 1
