@@ -7,13 +7,57 @@ a motor. SI units inside.
 
 Entry points: :func:`load_scenario`, :func:`simulate` (returns a :class:`Result`), and the
 stepping object :class:`DrainageSolver` for adapters (FMUs, co-simulation masters).
+
+The re-exports are lazy (PEP 562 ``__getattr__``, issue 12): ``import drainage_model`` -- which
+every ``drainage`` command and every ``drainage_model.*`` import runs first -- costs no scipy,
+and ``from drainage_model import simulate`` imports the solver only then.
 """
 
-from .scenario.errors import ParameterError, ScenarioFileError
-from .scenario.parameters import Apparatus, Coating, Fluid, Geometry, Numerics, Protocol, Scenario
-from .scenario.toml_io import load_scenario, scenario_from_dict
-from .solver.simulation import Profile, Result, simulate
-from .solver.stepper import ContactEvent, DrainageSolver, DrainageSolverError, Outputs
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the same names, for type checkers, IDEs and the layering test (ast)
+    from .scenario.errors import ParameterError, ScenarioFileError
+    from .scenario.parameters import (
+        Apparatus,
+        Coating,
+        Fluid,
+        Geometry,
+        Numerics,
+        Protocol,
+        Scenario,
+    )
+    from .scenario.toml_io import load_scenario, scenario_from_dict
+    from .solver.simulation import Profile, Result, simulate
+    from .solver.stepper import ContactEvent, DrainageSolver, DrainageSolverError, Outputs
+
+#: public name -> submodule that defines it
+_EXPORTS = {
+    **dict.fromkeys(("ParameterError", "ScenarioFileError"), ".scenario.errors"),
+    **dict.fromkeys(("Apparatus", "Coating", "Fluid", "Geometry", "Numerics", "Protocol",
+                     "Scenario"), ".scenario.parameters"),
+    **dict.fromkeys(("load_scenario", "scenario_from_dict"), ".scenario.toml_io"),
+    **dict.fromkeys(("Profile", "Result", "simulate"), ".solver.simulation"),
+    **dict.fromkeys(("ContactEvent", "DrainageSolver", "DrainageSolverError", "Outputs"),
+                    ".solver.stepper"),
+}
+
+
+def __getattr__(name: str) -> Any:
+    """Import a re-exported name on first use and keep it as a module global."""
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "Apparatus", "Coating", "ContactEvent", "DrainageSolver", "DrainageSolverError", "Fluid",

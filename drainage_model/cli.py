@@ -7,6 +7,8 @@ Commands:
   ``DIR/timeseries.csv`` and ``DIR/profiles.csv``.
 * ``drainage show [SCENARIO.toml]``: validate a scenario and print it (TOML, SI units) with its
   dimensionless groups.
+* ``drainage examples [--output DIR] [--force]``: list the example scenario files shipped with
+  the package, or copy them into DIR (:mod:`drainage_model.scenario.bundled`).
 * ``drainage build-ssp [--output DIR] [--fmu-dir DIR]``: pack the SSP systems
   (:mod:`drainage_model.cosim.ssp_build`).
 * ``drainage cosim SYSTEM.ssp --engine libcosim|fmpy|omsimulator --step 0.1s
@@ -14,20 +16,29 @@ Commands:
 
 Exit status: 0 on success, 2 for invalid input (bad parameter, malformed scenario file,
 unreadable file or unwritable output: one line ``drainage: error: <message>`` on stderr, no
-traceback), 1 if the solver fails, 130 on Ctrl-C. One function per command (``cmd_<name>``);
-new commands register in :func:`build_parser`.
+traceback), 1 if the solver fails, 130 on Ctrl-C (one line ``drainage: interrupted``), 141
+(128 + SIGPIPE, what a shell reports for a tool ended by a closed pipe) without a message when
+stdout is closed early (``drainage run | head -1``). Warnings (legal but suspicious input, a
+profile time the run did not reach) are one line ``drainage: warning: <message>`` on stderr,
+also with ``--quiet``. An output directory is created only when there is something to write;
+a failed or interrupted command removes the files and directories it created (never what was
+there before). One function per command (``cmd_<name>``); new commands register in
+:func:`build_parser`.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
+import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from .scenario.errors import ParameterError
+from .scenario.errors import DrainageWarning, ParameterError, RunWarning, plain_numbers
 from .scenario.parameters import Scenario
 from .scenario.units import format_quantity
 
@@ -36,6 +47,8 @@ EXIT_OK = 0
 EXIT_SOLVER_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
+#: 128 + SIGPIPE: stdout was closed by its reader (``drainage run | head -1``).
+EXIT_BROKEN_PIPE = 141
 
 
 class CommandError(Exception):
@@ -55,10 +68,85 @@ def _load(path: str | None) -> Scenario:
     return load_scenario(path)
 
 
+def _with_accuracy(scenario: Scenario, text: str) -> Scenario:
+    """``scenario`` with ``numerics.accuracy`` from a command-line length (``"0.05 nm"``)."""
+    import dataclasses as dc
+
+    from .scenario.units import to_si
+
+    value: Any = text
+    try:
+        value = float(text)  # a bare number is SI (metres), as in scenario files
+    except ValueError:
+        pass
+    accuracy = to_si(value, "length", "numerics.accuracy")
+    return dc.replace(scenario, numerics=dc.replace(scenario.numerics, accuracy=accuracy))
+
+
 def _os_error_text(exc: OSError) -> str:
     if exc.strerror and exc.filename is not None:
         return f"{exc.strerror}: {exc.filename}"
     return " ".join(str(exc).split())
+
+
+class OutputDir:
+    """An output directory (``--output DIR``) that exists only if something was written.
+
+    :meth:`check` (before a long run) refuses a path that cannot become a writable directory
+    (a file in the way, no permission) without creating anything; :meth:`file` creates the
+    missing directories on the first write and records the files that did not exist;
+    :meth:`rollback` (after a failure or Ctrl-C) removes those files and the directories this
+    object created, innermost first, and never anything that existed before. ``None`` as the
+    path: no output (every method is a no-op).
+    """
+
+    def __init__(self, path: str | os.PathLike[str] | None) -> None:
+        self.root = Path(path) if path is not None else None
+        self._made_dirs: list[Path] = []
+        self._new_files: list[Path] = []
+
+    def check(self) -> None:
+        """Raise :class:`OSError` (reported as exit 2) if ``root`` cannot be written."""
+        if self.root is None:
+            return
+        existing = self.root
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+        if not existing.is_dir():
+            raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(existing))
+        if not os.access(existing, os.W_OK | os.X_OK):
+            raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(existing))
+
+    def file(self, name: str) -> Path:
+        """``root / name``, creating ``root`` (and its missing parents) first."""
+        assert self.root is not None
+        missing = []
+        d = self.root
+        while not d.exists() and d != d.parent:
+            missing.append(d)
+            d = d.parent
+        for d in reversed(missing):
+            d.mkdir()
+            self._made_dirs.append(d)
+        target = self.root / name
+        if not target.exists():
+            self._new_files.append(target)
+        return target
+
+    def rollback(self) -> None:
+        """Remove what this object created (files first, then empty directories)."""
+        for f in reversed(self._new_files):
+            try:
+                f.unlink()
+            except OSError:
+                pass
+        for d in reversed(self._made_dirs):
+            try:
+                d.rmdir()
+            except OSError:  # not empty: something else wrote there
+                pass
+        self._new_files.clear()
+        self._made_dirs.clear()
 
 
 class ProgressBar:
@@ -109,6 +197,18 @@ def _fmt_radii(radii: Sequence[float]) -> str:
     return ", ".join(format_quantity(r, "um") for r in radii)
 
 
+def _fmt_dimple_radii(result: Any) -> str:
+    """The dimple radii; a wimple's two with their names (the paper's Fig. 3a): r_d1, the
+    outer (primary) dimple radius, and r_d2, the inner (secondary) one (see
+    :mod:`drainage_model.physics.morphology`)."""
+    radii = tuple(result.dimple_radii)
+    inner = getattr(result, "secondary_radius", None)
+    if result.shape_class == "wimple" and radii and inner is not None:
+        return (f"r_d1 = {format_quantity(radii[-1], 'um')} (outer), "
+                f"r_d2 = {format_quantity(inner, 'um')} (inner)")
+    return _fmt_radii(radii)
+
+
 def _describe_scenario(s: Scenario) -> str:
     d = s.dimensionless()
     parts = [f"{s.coating.model} coating"]
@@ -123,22 +223,46 @@ def format_summary(result: Any) -> str:
     """Multi-line summary of a :class:`~drainage_model.solver.simulation.Result` in user units."""
     s = result.scenario
     rows: list[tuple[str, str]] = []
+    est = getattr(result, "error_estimate", None)
+
+    def pm(value: float, unit: str, error: float | None) -> str:
+        """``value ± error`` in one unit (the estimate of the largest error over the run)."""
+        text = format_quantity(value, unit)
+        return text if error is None else f"{text} ± {format_quantity(error, unit, digits=2)}"
+
     if len(result.time):
         i = -1
+        f_err = None
+        if est is not None and len(result.hydrodynamic_force):
+            f_err = est.force * max(abs(float(f)) for f in result.hydrodynamic_force)
         rows += [
             ("final time", format_quantity(result.time[i], "s")),
-            ("central gap", format_quantity(result.central_gap[i], "nm")),
-            ("hydrodynamic force", format_quantity(result.hydrodynamic_force[i], "mN")),
-            ("minimum gap", f"{format_quantity(result.minimum_gap[i], 'nm')} at r = "
-                            f"{format_quantity(result.minimum_gap_radius[i], 'um')}"),
+            ("central gap", pm(result.central_gap[i], "nm",
+                               None if est is None else est.central_gap)),
+            ("hydrodynamic force", pm(result.hydrodynamic_force[i], "mN", f_err)),
+            ("minimum gap", pm(result.minimum_gap[i], "nm",
+                               None if est is None else est.minimum_gap)
+             + f" at r = {format_quantity(result.minimum_gap_radius[i], 'um')}"),
         ]
     rows.append(("shape", str(result.shape_class)))
-    rows.append(("dimple radii", _fmt_radii(result.dimple_radii)))
+    rows.append(("dimple radii", _fmt_dimple_radii(result)))
     contact = result.contact
     rows.append(("contact", "none" if contact is None else
                  f"at t = {format_quantity(contact.time, 's')}, "
                  f"r = {format_quantity(contact.radius, 'um')}"))
+    clamped = (getattr(result, "extra", None) or {}).get("clamped_gap")
+    if clamped is not None:
+        rows.append(("note", f"gaps below 0 at contact (down to "
+                             f"{format_quantity(clamped, 'nm')}, rounding) are reported as 0"))
     stats = dict(result.stats or {})
+    if est is not None:
+        verdict = "met" if est.met else "NOT met"
+        numerics = (f"{stats['radial_nodes']} nodes, rtol {stats['rtol']:.2g}"
+                    if "radial_nodes" in stats and "rtol" in stats else est.method)
+        rows.append(("accuracy", f"{format_quantity(est.accuracy, 'nm', digits=2)} asked, "
+                                 f"{verdict}: profile error <= "
+                                 f"{format_quantity(est.profile, 'nm', digits=2)} in the "
+                                 f"contact zone ({numerics})"))
     if "wall_time" in stats:
         rows.append(("wall time", f"{stats['wall_time']:.3g} s"))
     solver = []
@@ -159,11 +283,12 @@ def format_summary(result: Any) -> str:
 
 # ------------------------------------------------------------------------------ commands
 def cmd_run(args: argparse.Namespace) -> int:
-    """``drainage run``: simulate and summarise."""
+    """``drainage run``: simulate and summarise; warn about profile times not reached."""
     scenario = _load(args.scenario)
-    out_dir = Path(args.output) if args.output is not None else None
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)  # fail before a long run, not after
+    if getattr(args, "accuracy", None) is not None:
+        scenario = _with_accuracy(scenario, args.accuracy)
+    out = OutputDir(args.output)
+    out.check()  # fail before a long run, not after; create the directory only to write
     from .solver.simulation import simulate
     from .solver.stepper import DrainageSolverError
 
@@ -177,15 +302,22 @@ def cmd_run(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
+    unreached = getattr(result, "unreached_profiles_message", None)
+    if callable(unreached) and unreached():
+        warnings.warn(RunWarning(unreached()), stacklevel=1)
     written = []
-    if out_dir is not None:
+    if out.root is not None:
         from .scenario.csv_io import write_profiles, write_timeseries
 
-        for name, writer in (("timeseries.csv", write_timeseries),
-                             ("profiles.csv", write_profiles)):
-            path = out_dir / name
-            writer(result, path)
-            written.append(str(path))
+        try:
+            for name, writer in (("timeseries.csv", write_timeseries),
+                                 ("profiles.csv", write_profiles)):
+                path = out.file(name)
+                writer(result, path)
+                written.append(str(path))
+        except BaseException:  # a failed or interrupted write leaves nothing of its own
+            out.rollback()
+            raise
     if not args.quiet:
         print(format_summary(result))
         if written:
@@ -214,6 +346,33 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     if not args.quiet:
         for path in paths:
             print(f"wrote {path}")
+    return EXIT_OK
+
+
+def cmd_examples(args: argparse.Namespace) -> int:
+    """``drainage examples``: list the shipped example files (path and first comment line), or
+    copy them into ``--output DIR`` so that an installed copy has files to run and edit."""
+    from .scenario.bundled import example_files
+
+    files = example_files()
+    if args.output is None:
+        for path in files:
+            lines = path.read_text(encoding="utf-8").splitlines()
+            about = next((ln.lstrip("# ").strip() for ln in lines if ln.startswith("#")), "")
+            print(f"{path}  {about}".rstrip())
+        return EXIT_OK
+    out = Path(args.output)
+    clashes = [out / p.name for p in files if (out / p.name).exists()
+               and (out / p.name).read_bytes() != p.read_bytes()]
+    if clashes and not args.force:
+        raise CommandError(f"{clashes[0]} exists and differs from the shipped "
+                           f"{clashes[0].name} ({len(clashes)} such file(s) in {out}); "
+                           "use --force to overwrite")
+    out.mkdir(parents=True, exist_ok=True)
+    for path in files:
+        (out / path.name).write_bytes(path.read_bytes())
+        if not args.quiet:
+            print(f"wrote {out / path.name}")
     return EXIT_OK
 
 
@@ -257,7 +416,10 @@ def cmd_figures(args: argparse.Namespace) -> int:
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
-    """``drainage fit``: fit the shifted plane (and optionally E) to measured curves."""
+    """``drainage fit``: fit the shifted plane (and optionally E) to measured curves. A fit
+    with warnings (:attr:`FitResult.warnings`: not converged, a parameter undetermined, a
+    residual far above the data's scatter) prints and writes its result, then one
+    ``drainage: warning:`` line per problem on stderr, and exits with status 1."""
     from .scenario.units import to_si
     from .science.fitting import (
         FitError,
@@ -304,11 +466,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
     if out_dir is not None:
         written.append(str(write_fit_json(result, out_dir / "fit.json")))
         written.append(str(plot_fit(result, out_dir / "fit.png")))
-    if not args.quiet:
+    if not args.quiet or result.warnings:
         print(result.summary())
         if written:
             print("wrote " + ", ".join(written))
-    return EXIT_OK
+    for warning in result.warnings:  # a poor fit is not a success: exit status 1
+        print(f"{PROG}: warning: {' '.join(warning.split())}", file=sys.stderr)
+    return EXIT_SOLVER_FAILED if result.warnings else EXIT_OK
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -325,8 +489,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     )
 
     spec = load_sweep(args.sweep)
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
+    out = OutputDir(args.output)
+    out.check()  # fail before the sweep; create the directory only to write
     if not args.quiet:
         print(f"sweep {spec.name!r}: {len(spec.scenarios)} scenarios, swept "
               f"{', '.join(spec.swept) or 'nothing'}")
@@ -335,7 +499,12 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                            progress=False if args.quiet else None)
     except SchedulerError as exc:
         raise CommandError(str(exc)) from None
-    paths = [write_table(result, out / "sweep.csv"), write_netcdf(result, out / "sweep.nc")]
+    try:
+        paths = [write_table(result, out.file("sweep.csv")),
+                 write_netcdf(result, out.file("sweep.nc"))]
+    except BaseException:  # a failed or interrupted write leaves nothing of its own
+        out.rollback()
+        raise
     if not args.quiet:
         print(summary_text(result))
         print("wrote " + ", ".join(str(p) for p in paths))
@@ -439,6 +608,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="write DIR/timeseries.csv and DIR/profiles.csv (SI units)")
     run.add_argument("-q", "--quiet", action="store_true",
                      help="print nothing on success (no summary, no progress bar)")
+    run.add_argument("--accuracy", metavar="LENGTH",
+                     help='target error of h(r, t) in the contact zone, e.g. "0.05 nm" '
+                          "(overrides numerics.accuracy; a bare number is metres)")
     run.set_defaults(func=cmd_run)
 
     show = sub.add_parser("show", help="validate a scenario and print it in SI units",
@@ -456,6 +628,17 @@ def build_parser() -> argparse.ArgumentParser:
                       help="output folder (default: build/fmu)")
     fmus.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     fmus.set_defaults(func=cmd_build_fmus)
+
+    exa = sub.add_parser("examples", help="list or copy the shipped example scenario files",
+                         description="Without --output: print the path and first comment "
+                                     "line of each example file shipped with the package. "
+                                     "With --output DIR: copy them into DIR (created).")
+    exa.add_argument("-o", "--output", metavar="DIR",
+                     help="copy the example files into DIR (created)")
+    exa.add_argument("-f", "--force", action="store_true",
+                     help="overwrite files in DIR that differ from the shipped ones")
+    exa.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    exa.set_defaults(func=cmd_examples)
 
     from .science.figures import FIGURES  # light: matplotlib is imported only when drawing
 
@@ -487,8 +670,8 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--fit", action="append", choices=["shifted_plane", "youngs_modulus"],
                      help="parameter to fit (repeatable; default shifted_plane)")
     fit.add_argument("--initial", action="append", metavar="NAME=VALUE",
-                     help="starting value, e.g. shifted_plane='10 nm' (default: the "
-                          "scenario's value)")
+                     help="starting value, e.g. shifted_plane='10 nm'; a bare number is SI "
+                          "(default: the scenario's value)")
     fit.add_argument("--use-force", action="store_true",
                      help="fit the hydrodynamic_force column too")
     fit.add_argument("--sigma-gap", default="1 nm", metavar="LENGTH",
@@ -503,7 +686,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="write DIR/fit.json (SI) and DIR/fit.png")
     fit.add_argument("-v", "--verbose", action="store_true",
                      help="print every model evaluation")
-    fit.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    fit.add_argument("-q", "--quiet", action="store_true",
+                     help="print nothing on success (a fit with warnings still prints)")
     fit.set_defaults(func=cmd_fit)
 
     sweep = sub.add_parser("sweep", help="run a parameter sweep on Dask",
@@ -553,15 +737,43 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _error(message: str) -> None:
-    print(f"{PROG}: error: {' '.join(str(message).split())}", file=sys.stderr)
+    print(f"{PROG}: error: {plain_numbers(' '.join(str(message).split()))}", file=sys.stderr)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``drainage`` console script; returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def _show_warning_one_line(default):
+    """A ``warnings.showwarning`` that prints this package's warnings
+    (:class:`~drainage_model.scenario.errors.DrainageWarning`) as one line
+    ``drainage: warning: <message>`` and leaves other warnings to ``default``."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if isinstance(category, type) and issubclass(category, DrainageWarning):
+            text = plain_numbers(" ".join(str(message).split()))
+            print(f"{PROG}: warning: {text}", file=sys.stderr if file is None else file)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    return show
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null after its reader went away, so that the interpreter's final
+    flush does not print "Exception ignored ... BrokenPipeError" (Python docs, "Note on
+    SIGPIPE")."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # no real file descriptor (tests)
+        pass
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    """Run the command; turn the expected failures into one line and an exit status."""
     try:
         return int(args.func(args))
+    except BrokenPipeError:  # stdout closed by its reader (| head): quiet, as unix tools are
+        _silence_stdout()
+        return EXIT_BROKEN_PIPE
     except ParameterError as exc:  # includes ScenarioFileError
         _error(str(exc))
         return EXIT_USAGE
@@ -572,13 +784,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         _error(str(exc))
         return exc.status
     except KeyboardInterrupt:
-        print(f"\n{PROG}: interrupted", file=sys.stderr)
+        newline = "\n" if sys.stderr.isatty() else ""  # end the "^C" the terminal echoed
+        print(f"{newline}{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
-    finally:
-        try:
-            sys.stdout.flush()
-        except (OSError, ValueError):
-            pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``drainage`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    with warnings.catch_warnings():  # restores the filters and showwarning afterwards
+        warnings.simplefilter("always", DrainageWarning)
+        warnings.showwarning = _show_warning_one_line(warnings.showwarning)
+        status = _dispatch(args)
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        _silence_stdout()
+        status = EXIT_BROKEN_PIPE
+    except (OSError, ValueError):
+        pass
+    return status
 
 
 if __name__ == "__main__":

@@ -8,6 +8,14 @@
   test expecting an overflow wraps it in a local ``np.errstate``.
 * Hypothesis: a deterministic ``ci`` profile is the default (``HYPOTHESIS_PROFILE=dev`` for
   random exploration).
+* Elastic disk cache (issue 12): ``DRAINAGE_CACHE_DIR`` is set, before anything is imported
+  and for subprocesses too, to a fresh temporary directory removed at the end of the session,
+  so the suite never reads or writes the user's real cache. A directory rather than ``off``:
+  the suite then runs the disk path the way users do (each matrix built once is written, later
+  processes -- CLI runs, FMU instances -- load it), a disk-cache bug cannot hide behind
+  ``off``, and the in-process hit/miss counters tested in ``tests/solver/test_shortcuts.py``
+  are unaffected (a disk hit counts as an in-process miss). Tests of the cache itself point the
+  variable at their own ``tmp_path``.
 * Process exit: pythonfmu FMUs crash at interpreter exit (upstream PythonFMU issue #228, see
   FMI-NOTES.md), so the pytest process leaves through ``os._exit(exitstatus)`` after pytest has
   printed its summary and the output is flushed. Set ``DRAINAGE_NO_OS_EXIT=1`` to exit normally
@@ -17,10 +25,15 @@
 from __future__ import annotations
 
 import os
+import shutil
 import sys
+import tempfile
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
+
+_SESSION_CACHE_DIR = tempfile.mkdtemp(prefix="drainage-test-cache-")
+os.environ["DRAINAGE_CACHE_DIR"] = _SESSION_CACHE_DIR
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
@@ -60,6 +73,7 @@ def _raise_on_floating_point_errors():
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     session.config.stash[_EXIT_STATUS_KEY] = int(exitstatus)
+    shutil.rmtree(_SESSION_CACHE_DIR, ignore_errors=True)
 
 
 @pytest.hookimpl(trylast=True)

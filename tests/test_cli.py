@@ -302,3 +302,188 @@ def test_os_exit_hook_keeps_summary_and_exit_status(tmp_path, body, status, summ
     assert proc.returncode == status, proc.stdout + proc.stderr
     last = proc.stdout.strip().splitlines()[-1]
     assert summary in last
+
+
+# ----------------------------------------------------------- issue 13: exits and outputs
+def _popen_module(*args: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.Popen([sys.executable, "-m", "drainage_model.cli", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+
+
+RIGID_CONTACT = """
+    name = "rigid_contact"
+    [coating]
+    model = "rigid"
+    [fluid]
+    shifted_plane = "0 nm"
+    [apparatus]
+    spring_constant = "inf"
+    [protocol]
+    end_time = "60 s"
+    profile_times = ["10 s", "40 s", "59 s"]
+"""
+
+
+@pytest.mark.parametrize("command", ["show", "run"])
+def test_closed_stdout_exits_quietly_with_141(tmp_path, command):
+    """`drainage run | head -1`: before, 'drainage: error: [Errno 32] Broken pipe' and exit 2.
+    Now no message and 141 (128 + SIGPIPE, what the shell reports for `yes | head -1`)."""
+    path = tmp_path / "rigid.toml"
+    path.write_text(textwrap.dedent(RIGID_CONTACT).replace(', "40 s", "59 s"', ""),
+                    encoding="utf-8")
+    proc = _popen_module(command, str(path))
+    proc.stdout.close()  # the reader goes away before the first line is written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=300) == 141, err
+    assert err == ""
+
+
+def test_broken_pipe_inside_a_command_is_quiet(monkeypatch, capsys):
+    def broken(args):
+        raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(cli, "cmd_show", broken)
+    assert cli.main(["show"]) == cli.EXIT_BROKEN_PIPE == 141
+    assert capsys.readouterr().err == ""
+
+
+def _failing_simulate(monkeypatch, exc: BaseException) -> None:
+    def simulate(scenario, *, progress=None):
+        raise exc
+
+    module = types.ModuleType("drainage_model.solver.simulation")
+    module.simulate = simulate
+    monkeypatch.setitem(sys.modules, "drainage_model.solver.simulation", module)
+
+
+@pytest.mark.parametrize("status", [1, 130], ids=["solver_failure", "ctrl_c"])
+def test_failed_or_interrupted_run_leaves_no_output_directory(monkeypatch, tmp_path, capsys,
+                                                              status):
+    """Before: `--output new/nested` was created before the run and left empty."""
+    from drainage_model.solver.stepper import DrainageSolverError
+
+    _failing_simulate(monkeypatch, DrainageSolverError("numerics.max_steps = 3 reached")
+                      if status == 1 else KeyboardInterrupt())
+    assert cli.main(["run", "--output", str(tmp_path / "new" / "nested")]) == status
+    assert not (tmp_path / "new").exists()
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    if status == 130:
+        assert err == "drainage: interrupted\n"  # no blank line when stderr is not a terminal
+    mine = tmp_path / "mine"  # a user's directory and file survive a failed run untouched
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    assert cli.main(["run", "--output", str(mine)]) == status
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
+def test_failed_write_removes_only_what_it_created(monkeypatch, fake_simulate, tmp_path,
+                                                   capsys):
+    import drainage_model.scenario.csv_io as csv_io
+
+    def fail(result, path):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(csv_io, "write_profiles", fail)
+    out = tmp_path / "out"
+    assert cli.main(["run", "-q", "--output", str(out)]) == 2
+    assert not out.exists()  # timeseries.csv, written first, went with the directory
+    assert capsys.readouterr().err.startswith("drainage: error: No space left on device")
+    out.mkdir()
+    (out / "timeseries.csv").write_text("old")  # existed before: overwritten, not deleted
+    assert cli.main(["run", "-q", "--output", str(out)]) == 2
+    assert sorted(p.name for p in out.iterdir()) == ["timeseries.csv"]
+
+
+def test_error_lines_have_no_numpy_reprs(monkeypatch, capsys):
+    def fails(args):
+        raise cli.CommandError(f"x = {np.float64(-5e-09)!r} is invalid")
+
+    monkeypatch.setattr(cli, "cmd_show", fails)
+    assert cli.main(["show"]) == 2
+    assert capsys.readouterr().err == "drainage: error: x = -5e-09 is invalid\n"
+
+
+def test_run_on_a_sweep_file_says_use_drainage_sweep(capsys):
+    """Before: "unknown table or key 'base'" without saying it is a sweep file."""
+    path = EXAMPLES / "sweep_cases.toml"
+    assert cli.main(["run", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith(f"drainage: error: {path}: this is a sweep file (top-level 'base'")
+    assert "use 'drainage sweep SWEEP.toml --output DIR'" in err
+
+
+# ------------------------------------------------------------------ issue 13: warnings
+def test_plausibility_warnings_are_one_line_each_and_the_run_goes_on(fake_simulate, tmp_path,
+                                                                     capsys):
+    path = tmp_path / "slip.toml"
+    path.write_text('[coating]\nthickness = 54\n[protocol]\nmotor_stop_time = "200 s"\n',
+                    encoding="utf-8")
+    for args in (["run", str(path)], ["run", "-q", str(path)], ["show", str(path)]):
+        assert cli.main(args) == 0
+        err = capsys.readouterr().err
+        lines = err.splitlines()
+        assert len(lines) == 2 and err.endswith("\n"), err
+        assert all(line.startswith(f"drainage: warning: {path}: ") for line in lines)
+        assert "coating.thickness = 54 is a bare number, read in SI as 54.0 m" in lines[0]
+        assert "protocol.motor_stop_time = 200.0 s is not before" in lines[1]
+    (scenario, _), *_ = fake_simulate
+    assert scenario.coating.thickness == 54.0  # legal: warned, not refused
+
+
+def test_wimple_summary_names_both_radii(fake_result):
+    """Before: a wimple's summary listed one dimple radius, unnamed."""
+    result = fake_result()
+    result.dimple_radii = (1.5e-4,)
+    result.secondary_radius = 4.2e-5
+    assert "dimple radii        r_d1 = 150.0 µm (outer), r_d2 = 42.00 µm (inner)" in (
+        cli.format_summary(result))
+
+
+def test_profiles_after_contact_warn_on_stderr(tmp_path, capsys):
+    _simulation_module()
+    path = tmp_path / "rigid.toml"
+    path.write_text(textwrap.dedent(RIGID_CONTACT), encoding="utf-8")
+    assert cli.main(["run", str(path), "-o", str(tmp_path / "out")]) == 0
+    out, err = capsys.readouterr()
+    assert err == ("drainage: warning: protocol.profile_times: no profile at 40 s, 59 s: the "
+                   "run stopped at contact at t = 31.8387 s (numerics.on_contact = 'stop'); "
+                   "the profile output has no rows for them\n")
+    assert set(read_profiles(tmp_path / "out" / "profiles.csv")["time"]) == {10.0}
+
+
+def test_contact_summary_prints_no_negative_gap(tmp_path, capsys):
+    """Before: 'minimum gap -6.353e-13 nm' (k = inf, the contact root a rounding below 0)."""
+    _simulation_module()
+    path = tmp_path / "closing.toml"
+    path.write_text(textwrap.dedent("""
+        [fluid]
+        shifted_plane = "10 nm"
+        [apparatus]
+        spring_constant = "inf"
+        [protocol]
+        end_time = "60 s"
+        [numerics]
+        radial_nodes = 60
+    """), encoding="utf-8")
+    assert cli.main(["run", str(path), "-o", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out
+    rows = {line.split("  ")[1].strip(): line for line in out.splitlines()
+            if line.startswith("  ")}
+    assert "contact" in rows and rows["contact"].split()[1] == "at"
+    assert "-" not in rows["minimum gap"] and "-" not in rows["central gap"]
+    assert "gaps below 0 at contact (down to -" in rows["note"]
+    assert "nm, rounding) are reported as 0" in rows["note"]
+    ts = read_timeseries(tmp_path / "out" / "timeseries.csv")
+    assert np.all(ts["central_gap"] >= 0) and np.all(ts["minimum_gap"] >= 0)
+
+
+def test_default_run_keeps_its_profile_and_names_the_wimple_radii(capsys):
+    _simulation_module()
+    assert cli.main(["run"]) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    assert "  shape               wimple" in out
+    assert "r_d1 = " in out and " (outer), r_d2 = " in out and " (inner)" in out

@@ -5,35 +5,66 @@ Each FMU is built from its script in ``fmu_src/`` (``SoftContactDrainage.py``, `
 package bundled into its ``resources/`` folder, and with ``canGetAndSetFMUstate`` and
 ``canSerializeFMUstate`` (``--handle-state --serialize-state``).
 
+The scripts come from :func:`fmu_source_dir`: the package data ``drainage_model/_data/fmu_src``
+of an installed wheel, or ``fmu_src/`` of the source checkout (editable install); see
+:mod:`drainage_model.scenario.bundled`. What is bundled is a clean copy of the imported
+``drainage_model`` package (:func:`stage_package`: Python sources only, without
+``__pycache__`` and without the shipped ``_data`` folder), so a build from a wheel install and
+one from a checkout carry the same files.
+
 Every build runs ``python -m pythonfmu build`` in a fresh interpreter: the builder imports
 the script and puts its folder on ``sys.path``, and pythonfmu module names are global per
 process, so building in the caller's process would leave a ``DriveMotor`` module behind that
 shadows the one inside the FMU when the caller later loads it.
 
 The FMUs are not self-contained: they run in the importer's Python interpreter (a non-Python
-importer needs ``LD_PRELOAD=libpython3.x.so``), which must provide numpy, scipy and pythonfmu.
-Built FMUs are build products: never commit them.
+importer needs ``LD_PRELOAD=libpython3.x.so``). pythonfmu and ``drainage_model`` travel inside
+each FMU; the interpreter must provide :data:`HOST_REQUIREMENTS` (numpy, scipy,
+threadpoolctl; on Python 3.10 also tomli), plus the importer itself (e.g. fmpy). Built FMUs are
+build products: never commit them.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["FMU_NAMES", "build_fmus", "fmu_source_dir"]
+from ..scenario.bundled import bundled_dir
+
+__all__ = ["FMU_NAMES", "HOST_REQUIREMENTS", "build_fmus", "fmu_source_dir", "stage_package"]
 
 #: modelIdentifier of each FMU = class name = script stem.
 FMU_NAMES = ("SoftContactDrainage", "DriveMotor", "CantileverSpring")
 
-_PACKAGE_DIR = Path(__file__).resolve().parents[1]  # drainage_model/
+#: Python packages the host interpreter of a built FMU must provide (besides the importer):
+#: what the bundled ``drainage_model`` imports when the FMU is instantiated and stepped (pint
+#: is not among them: FMU parameters are SI numbers). Python 3.10 also needs ``tomli``
+#: (``scenario.toml_io``). Checked by ``.ci/wheel_check``: an fmpy simulation in a venv with
+#: only these and fmpy, without drainage-model, pythonfmu or pint.
+HOST_REQUIREMENTS = ("numpy", "scipy", "threadpoolctl")
+
+_PACKAGE_DIR = Path(__file__).resolve().parents[1]  # drainage_model/ as imported
+#: names never bundled into an FMU: byte code, and the shipped data (FMU scripts, SSP sources,
+#: examples) that a wheel install keeps in drainage_model/_data/
+_NOT_BUNDLED = ("__pycache__", "*.pyc", "*.pyo", "_data")
 
 
 def fmu_source_dir() -> Path:
-    """``fmu_src/`` of the source tree (next to the package)."""
-    return _PACKAGE_DIR.parent / "fmu_src"
+    """Folder of the FMU scripts: installed package data or ``fmu_src/`` of the checkout."""
+    return bundled_dir("fmu_src")
+
+
+def stage_package(dest: str | os.PathLike) -> Path:
+    """Copy the imported ``drainage_model`` package to ``dest/drainage_model`` without byte code
+    and shipped data, and return the copy: what pythonfmu bundles into ``resources/``."""
+    target = Path(dest) / _PACKAGE_DIR.name
+    shutil.copytree(_PACKAGE_DIR, target, ignore=shutil.ignore_patterns(*_NOT_BUNDLED))
+    return target
 
 
 def build_fmus(output_dir: str | os.PathLike, names: Iterable[str] = FMU_NAMES, *,
@@ -46,28 +77,32 @@ def build_fmus(output_dir: str | os.PathLike, names: Iterable[str] = FMU_NAMES, 
     out = Path(output_dir).resolve()  # pythonfmu builds with the output as working dir
     out.mkdir(parents=True, exist_ok=True)
     src = Path(source_dir) if source_dir is not None else fmu_source_dir()
-    paths = []
+    names = list(names)
     for name in names:
         if name not in FMU_NAMES:
             raise ValueError(f"unknown FMU {name!r}; known: {', '.join(FMU_NAMES)}")
-        script = src / f"{name}.py"
-        if not script.is_file():
-            raise FileNotFoundError(f"FMU source {script} not found")
-        target = out / f"{name}.fmu"
-        if target.exists():
-            target.unlink()
-        cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(out),
-               "--handle-state", "--serialize-state", str(_PACKAGE_DIR)]
-        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-        proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=str(out))
-        if proc.returncode != 0 or not target.is_file():
-            raise RuntimeError(f"pythonfmu build of {name} failed (exit code {proc.returncode}):"
-                               f"\n{proc.stdout}\n{proc.stderr}")
-        if validate:
-            from fmpy.validation import validate_fmu
+        if not (src / f"{name}.py").is_file():
+            raise FileNotFoundError(f"FMU source {src / f'{name}.py'} not found")
+    paths = []
+    with tempfile.TemporaryDirectory(prefix="drainage_fmu_") as stage:
+        package = stage_package(stage)
+        for name in names:
+            target = out / f"{name}.fmu"
+            if target.exists():
+                target.unlink()
+            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(src / f"{name}.py"),
+                   "-d", str(out), "--handle-state", "--serialize-state", str(package)]
+            env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+            proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=str(out))
+            if proc.returncode != 0 or not target.is_file():
+                raise RuntimeError(f"pythonfmu build of {name} failed (exit code "
+                                   f"{proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
+            if validate:
+                from fmpy.validation import validate_fmu
 
-            problems = validate_fmu(str(target))
-            if problems:
-                raise RuntimeError(f"{target} is not a valid FMU:\n  " + "\n  ".join(problems))
-        paths.append(target)
+                problems = validate_fmu(str(target))
+                if problems:
+                    raise RuntimeError(f"{target} is not a valid FMU:\n  "
+                                       + "\n  ".join(problems))
+            paths.append(target)
     return paths

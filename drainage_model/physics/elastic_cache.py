@@ -30,6 +30,12 @@ environment variable ``DRAINAGE_ELASTIC_CACHE_MB``; 0 disables caching). One 800
 is 5.1 MB. Returned arrays are read-only (``flags.writeable = False``): the solver applies
 ``K`` forward only and never modifies it. Thread-safe (one lock; a miss builds outside it).
 
+Disk (issue 12): below this LRU sits a per-machine disk cache of the same ``S``
+(:mod:`~drainage_model.physics.elastic_disk_cache`: user cache directory, ``DRAINAGE_CACHE_DIR``
+to move it, ``=off`` to disable). An in-process miss tries the disk before building, and a
+build is written to disk; a disk hit counts as an in-process miss and a ``disk_hit`` (so the
+LRU counters keep their meaning), and is bit-identical to a build as well.
+
 Use :func:`cached_influence_matrix` in place of ``build_influence_matrix``; the scenario-level
 choice of operator (with the thin-layer operator and the rigid zeros) is
 :func:`drainage_model.physics.elastic_operator.elastic_matrix_for`.
@@ -47,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..scenario.errors import ParameterError
+from . import elastic_disk_cache as _disk
 from .elastic_matrix import (
     DEFAULT_MAX_XI_POINTS,
     MODELS,
@@ -74,6 +81,8 @@ class CacheInfo:
     entries: int
     bytes: int
     max_bytes: int
+    disk_hits: int = 0  # in-process misses served from the disk cache
+    disk_writes: int = 0  # builds written to the disk cache
 
 
 class _LRU:
@@ -83,6 +92,8 @@ class _LRU:
         self.nbytes = 0
         self.hits = 0
         self.misses = 0
+        self.disk_hits = 0
+        self.disk_writes = 0
         self.lock = threading.Lock()
 
     def get(self, key: tuple, r: np.ndarray) -> np.ndarray | None:
@@ -163,7 +174,16 @@ def cached_influence_matrix(r, *, model: str, youngs_modulus: float, poisson_rat
         key = (*_grid_key(r), model)
     S = _CACHE.get(key, r) if _CACHE.max_bytes > 0 else None
     if S is None:
-        S = _unit_modulus_matrix(r, model, float(poisson_ratio), delta, max_xi_points)
+        nu = float(poisson_ratio)
+        S = _disk.load_unit_matrix(r, model, nu, delta, max_xi_points)
+        if S is not None:
+            with _CACHE.lock:
+                _CACHE.disk_hits += 1
+        else:
+            S = _unit_modulus_matrix(r, model, nu, delta, max_xi_points)
+            if _disk.store_unit_matrix(r, model, nu, delta, max_xi_points, S):
+                with _CACHE.lock:
+                    _CACHE.disk_writes += 1
         S.flags.writeable = False
         if _CACHE.max_bytes > 0:
             _CACHE.put(key, r.copy(), S)
@@ -173,16 +193,18 @@ def cached_influence_matrix(r, *, model: str, youngs_modulus: float, poisson_rat
 def cache_info() -> CacheInfo:
     with _CACHE.lock:
         return CacheInfo(_CACHE.hits, _CACHE.misses, len(_CACHE.data), _CACHE.nbytes,
-                         _CACHE.max_bytes)
+                         _CACHE.max_bytes, _CACHE.disk_hits, _CACHE.disk_writes)
 
 
 def clear_cache() -> None:
-    """Drop every entry and reset the counters."""
+    """Drop every in-process entry and reset the counters (the disk cache is left alone)."""
     with _CACHE.lock:
         _CACHE.data.clear()
         _CACHE.nbytes = 0
         _CACHE.hits = 0
         _CACHE.misses = 0
+        _CACHE.disk_hits = 0
+        _CACHE.disk_writes = 0
 
 
 def set_cache_limit(max_bytes: int) -> None:

@@ -77,7 +77,6 @@ import math
 import numpy as np
 from numpy.polynomial import legendre as _leg
 from numpy.typing import ArrayLike
-from scipy.special import ellipk, ellipkm1, j0
 
 from ..scenario.errors import ParameterError
 from .layered_kernel import layered_kernel_minus_one, thin_layer_coefficients
@@ -170,6 +169,8 @@ def _reduced_modulus(youngs_modulus: float, poisson_ratio: float) -> float:
 # half-space part
 def _ring_kernel(r: np.ndarray, s: np.ndarray, dist: np.ndarray) -> np.ndarray:
     """``s/(r+s) K(m)`` with ``|r - s| = dist`` given separately (accuracy near s = r)."""
+    from scipy.special import ellipkm1  # deferred: disk-cache hits need no scipy.special
+
     rs = r + s
     return (s / rs) * ellipkm1((dist / rs) ** 2)
 
@@ -210,6 +211,8 @@ def half_space_matrix(r: ArrayLike) -> np.ndarray:
 
 def _half_space_rows(r: np.ndarray, ri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(int G phi_left, int G phi_right)`` over every element for the rows ``ri > 0``."""
+    from scipy.special import ellipk, ellipkm1
+
     a_e, b_e = r[:-1], r[1:]
     L_e = b_e - a_e
     ne = r.size - 1
@@ -308,7 +311,8 @@ def _half_space_rows(r: np.ndarray, ri: np.ndarray) -> tuple[np.ndarray, np.ndar
 # ---------------------------------------------------------------------------------------------
 # layer correction
 # (xi*L, Gauss points) needed for |error| <= 1e-13 (relative to int s phi ds x Bessel envelope,
-# worst case over element offsets a/L in [0, 1e5]); measured, see tests/physics/test_elastic_matrix.py
+# worst case over element offsets a/L in [0, 1e5]); measured, see
+# tests/physics/test_elastic_matrix.py
 _NQ_THETA = np.array([0.1, 0.2, 0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0])
 _NQ_COUNT = np.array([4, 5, 5, 6, 7, 8, 9, 10, 11, 13, 14, 17, 20, 25], dtype=float)
 
@@ -328,6 +332,8 @@ def hat_hankel_transforms(r: ArrayLike, xi: ArrayLike) -> np.ndarray:
     Gauss-Legendre over every element with a point count set by ``max(xi) * L_e``; shape
     ``(len(xi), n)``.  (``sum_j Phat[:, j] = r_max J1(xi r_max)/xi``.)
     """
+    from scipy.special import j0
+
     r = _check_grid(r)
     xi = np.atleast_1d(np.asarray(xi, dtype=float))
     a_e, L_e = r[:-1], np.diff(r)
@@ -367,6 +373,8 @@ def layer_correction_matrix(r: ArrayLike, *, poisson_ratio: float, thickness: fl
                             max_xi_points: int = DEFAULT_MAX_XI_POINTS) -> np.ndarray:
     """``K_corr`` for ``E* = 1`` (multiply by ``1/E*``): the layered matrix is
     ``(half_space_matrix(r) + layer_correction_matrix(r, ...)) / E*``.  See module doc."""
+    from scipy.special import j0
+
     r = _check_grid(r)
     delta = float(thickness)
     if not (delta > 0.0 and math.isfinite(delta)):

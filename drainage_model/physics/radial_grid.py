@@ -16,7 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
+
+from .root_finding import brentq  # not scipy.optimize: 0.1 s of import (issue 12)
 
 
 @dataclass(frozen=True, eq=False)
@@ -82,6 +83,44 @@ def stretched_grid(outer_radius: float, n_panels: int, fine_radius: float,
 
         lam = brentq(g, 1e-9, 700.0 / max(1.0, 1.0 / fine_fraction), xtol=1e-14)
         r = outer_radius * np.sinh(lam * s) / np.sinh(lam)
+    r[0] = 0.0
+    r[-1] = outer_radius
+    return RadialGrid(r)
+
+
+def zone_grid(outer_radius: float, n_panels: int, zone_radius: float,
+              zone_fraction: float = 0.7) -> RadialGrid:
+    """Grid that is uniform over the contact zone and widens linearly beyond it:
+
+    .. math::  r(s) = A \\left(s + \\tfrac{\\beta}{2}\\,(s - s_z)_+^2\\right),
+               \\qquad s = k / n_{panels},
+
+    with ``s_z = zone_fraction`` of the panels inside ``r(s_z) = zone_radius`` (spacing
+    ``A / n_panels`` there) and ``beta`` such that ``r(1) = outer_radius``: the spacing
+    ``r'(s) = A (1 + beta (s - s_z)_+)`` is continuous and grows by a constant amount per panel
+    outside, so the cells next to ``r_max`` -- whose resistance sets the pressure level
+    everywhere (p(r) is an integral of the flux out to r_max) -- stay moderately fine. The grid
+    with ``n_panels / 2`` panels is every second node of this one (nested grids for Richardson
+    error estimates); the finite-volume scheme stays second order on it (measured,
+    tests/solver/test_accuracy.py).
+
+    Against :func:`stretched_grid` at the same node count (whose sinh map refines the centre),
+    the rim of a dimple or wimple gets a 2-4 times finer spacing: on the paper's Fig. 4b the
+    largest contact-zone error at 201 nodes drops from 0.35 nm to 0.08 nm, on an 11 um coating
+    from 2.1 nm to 0.34 nm (benchmarks/accuracy.py).
+    """
+    if n_panels < 2:
+        raise ValueError("n_panels must be >= 2")
+    if not 0.0 < zone_fraction < 1.0:
+        raise ValueError(f"zone_fraction = {zone_fraction} is invalid: must be in (0, 1)")
+    s_z = zone_fraction
+    s = np.arange(n_panels + 1) / n_panels
+    if zone_radius >= outer_radius * s_z:  # the zone fills the domain: uniform grid
+        r = outer_radius * s
+    else:
+        a = zone_radius / s_z
+        beta = 2.0 * (outer_radius / a - 1.0) / (1.0 - s_z) ** 2
+        r = a * (s + 0.5 * beta * np.clip(s - s_z, 0.0, None) ** 2)
     r[0] = 0.0
     r[-1] = outer_radius
     return RadialGrid(r)

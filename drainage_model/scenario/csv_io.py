@@ -13,16 +13,22 @@ Both files start with ``#`` comment lines: a title, the column units, then the s
 a few result facts (``# result.shape_class = "wimple"``). Stripped of ``"# "``, the
 ``key = value`` lines form a TOML document; :func:`read_scenario_header` uses that to recover
 the scenario. Numbers are written with ``%.17g`` (round-trip exact).
+
+Reading (:func:`read_csv_table`, under :func:`read_timeseries`, :func:`read_profiles` and the
+fit's data files) goes through python's :mod:`csv` module and accepts what spreadsheet
+exports contain: a UTF-8 byte-order mark, quoted header names, extra non-numeric columns,
+comment and blank lines, and a ``;`` or tab delimiter found from the header line. Errors name
+the file, the line and the column.
 """
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
 import re
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -37,6 +43,9 @@ __all__ = [
     "read_timeseries",
     "read_profiles",
     "read_scenario_header",
+    "read_csv_table",
+    "CsvTable",
+    "CsvFormatError",
 ]
 
 PathLike = str | os.PathLike[str]
@@ -117,6 +126,13 @@ def _result_lines(result: Any) -> list[str]:
     if contact is not None:
         lines.append(f"result.contact_time = {_toml_value(float(contact.time))}")
         lines.append(f"result.contact_radius = {_toml_value(float(contact.radius))}")
+    estimate = getattr(result, "error_estimate", None)
+    if estimate is not None:  # the run's own error estimate (SI; force relative to max |F|)
+        import dataclasses
+
+        for f in dataclasses.fields(estimate):
+            lines.append(f"result.error_estimate.{f.name} = "
+                         f"{_toml_value(getattr(estimate, f.name))}")
     stats = getattr(result, "stats", None) or {}
     for key, value in stats.items():
         if isinstance(value, (bool, str, int, float, np.integer, np.floating)):
@@ -167,22 +183,161 @@ def write_profiles(result: Any, path: PathLike) -> None:
     _write(path, "radial profiles", PROFILE_UNITS, PROFILE_COLUMNS, result, data)
 
 
+#: Delimiters recognised in a header line (``csv.Sniffer``; ``,`` when the header has none).
+CSV_DELIMITERS = ",;\t"
+_DECIMAL_COMMA = re.compile(r"^\s*[+-]?\d*,\d+(?:[eE][+-]?\d+)?\s*$")
+
+
+class CsvFormatError(ValueError):
+    """A CSV file that cannot be read; the message names the file, line and column."""
+
+
+@dataclass(frozen=True)
+class CsvTable:
+    """The text of a CSV file as read by :func:`read_csv_table`: column ``names`` (a UTF-8
+    byte-order mark, quotes and surrounding blanks removed), ``rows`` of text fields with the
+    1-based ``lines`` they come from, the ``comments`` (``#`` lines, ``#`` removed) and the
+    ``delimiter`` found in the header line."""
+
+    path: str
+    names: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    lines: tuple[int, ...]
+    comments: tuple[str, ...]
+    delimiter: str
+    header_line: int
+
+    def index(self, name: str) -> int:
+        """Position of column ``name``; :class:`CsvFormatError` if absent or repeated."""
+        found = [i for i, n in enumerate(self.names) if n == name]
+        if not found:
+            raise CsvFormatError(f"{self.path}: missing column {name!r} (found "
+                                 f"{list(self.names)})")
+        if len(found) > 1:
+            raise CsvFormatError(f"{self.path}: column {name!r} appears {len(found)} times "
+                                 f"(line {self.header_line})")
+        return found[0]
+
+    def numbers(self, column: int | str) -> np.ndarray:
+        """Column ``column`` (position or name) as floats. An empty or non-numeric cell is a
+        :class:`CsvFormatError` naming the file, line and column; a decimal comma
+        (``1,5``) is reported as such rather than read as another number."""
+        i = self.index(column) if isinstance(column, str) else int(column)
+        name = self.names[i]
+        cells = [row[i] for row in self.rows]
+        if not cells:
+            return np.empty(0)
+        try:  # fast path; "1_000" is accepted by numpy and float() but is no CSV number
+            if not any("_" in c for c in cells):
+                return np.array(cells, dtype=str).astype(float)
+        except ValueError:
+            pass
+        for text, line in zip(cells, self.lines, strict=True):  # find the bad cell
+            try:
+                if "_" in text:
+                    raise ValueError
+                float(text)
+            except ValueError:
+                where = f"{self.path}: line {line}, column {name!r}"
+                if not text:
+                    raise CsvFormatError(f"{where}: empty cell, expected a number") from None
+                hint = (" (a decimal comma? write numbers with a decimal point, e.g. 1.5)"
+                        if _DECIMAL_COMMA.match(text) else "")
+                raise CsvFormatError(f"{where}: cannot read {text!r} as a number{hint}") \
+                    from None
+        raise AssertionError("unreachable: a cell failed the fast path only")  # pragma: no cover
+
+
+def _sniff_delimiter(header: str) -> str:
+    import csv
+
+    try:
+        return csv.Sniffer().sniff(header, delimiters=CSV_DELIMITERS).delimiter
+    except csv.Error:  # one column, or no recognisable delimiter
+        return ","
+
+
+def read_csv_table(path: PathLike) -> CsvTable:
+    """Read a CSV file with python's :mod:`csv` module, as spreadsheets export them: a UTF-8
+    byte-order mark, quoted fields (``"time [s]"``), blank lines, ``#`` comment lines (kept in
+    :attr:`CsvTable.comments`), rows of empty cells (``,,,``) and a ``,``, ``;`` or tab
+    delimiter, found from the header line (the first line that is neither blank nor a
+    comment) with :class:`csv.Sniffer`. Every row must have as many fields as the header; the
+    :class:`CsvFormatError` names the file and line (and says when decimal commas in a
+    comma-separated file are the likely cause). Fields spanning lines are not supported."""
+    import csv
+
+    try:
+        with open(path, encoding="utf-8-sig") as fh:  # universal newlines
+            text = fh.read()
+    except UnicodeDecodeError as exc:
+        line = exc.object[: exc.start].count(b"\n") + 1
+        raise CsvFormatError(f"{path}: line {line}: not UTF-8 text (byte "
+                             f"{exc.object[exc.start]:#04x}); save the file as UTF-8 CSV") \
+            from None
+    names: list[str] | None = None
+    rows: list[tuple[str, ...]] = []
+    lines: list[int] = []
+    comments: list[str] = []
+    delimiter = ","
+    header_line = 0
+    numbered = []
+    for number, line in enumerate(text.split("\n"), start=1):
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            comments.append(stripped[1:].strip())
+            continue
+        numbered.append((number, line))
+    if numbered:
+        delimiter = _sniff_delimiter(numbered[0][1])
+    reader = csv.reader((line for _, line in numbered), delimiter=delimiter,
+                        skipinitialspace=True)
+    for k, ((number, _), fields) in enumerate(zip(numbered, reader, strict=False)):
+        if reader.line_num != k + 1:  # a quoted field ran on into the next line(s)
+            raise CsvFormatError(f"{path}: line {number}: a quoted field is not closed on "
+                                 "its line")
+        fields = [f.strip() for f in fields]
+        if names is None:
+            names, header_line = fields, number
+            continue
+        if not any(fields):
+            continue  # a spreadsheet's empty row
+        if len(fields) != len(names):
+            hint = ""
+            if delimiter == "," and len(fields) > len(names):
+                hint = " (decimal commas? write numbers with a decimal point, e.g. 1.5)"
+            raise CsvFormatError(f"{path}: line {number} has {len(fields)} fields, the header "
+                                 f"(line {header_line}) has {len(names)}{hint}")
+        rows.append(tuple(fields))
+        lines.append(number)
+    if names is None:
+        raise CsvFormatError(f"{path}: no header row")
+    return CsvTable(str(path), tuple(names), tuple(rows), tuple(lines), tuple(comments),
+                    delimiter, header_line)
+
+
 def _read_columns(path: PathLike, required: Iterable[str]) -> dict[str, np.ndarray]:
-    with open(path, encoding="utf-8") as fh:
-        lines = [line for line in fh if line.strip() and not line.lstrip().startswith("#")]
-    if not lines:
-        raise ValueError(f"{path}: no header row")
-    names = [n.strip() for n in lines[0].split(",")]
-    missing = [c for c in required if c not in names]
+    """The columns of one of our own CSV files (read with :func:`read_csv_table`): the
+    ``required`` ones must be numeric; other columns are included when every cell is a
+    number and left out otherwise (e.g. a note added in a spreadsheet)."""
+    table = read_csv_table(path)
+    required = list(required)
+    missing = [c for c in required if c not in table.names]
     if missing:
-        raise ValueError(f"{path}: missing columns {missing} (found {names})")
-    if len(lines) > 1:
-        data = np.loadtxt(io.StringIO("".join(lines[1:])), delimiter=",", ndmin=2, dtype=float)
-    else:
-        data = np.empty((0, len(names)))
-    if data.shape[1] != len(names):
-        raise ValueError(f"{path}: {data.shape[1]} values per row, {len(names)} column names")
-    return {name: data[:, i].copy() for i, name in enumerate(names)}
+        raise CsvFormatError(f"{path}: missing columns {missing} (found {list(table.names)})")
+    out = {}
+    for i, name in enumerate(table.names):
+        if name in required:
+            table.index(name)  # not repeated
+            out[name] = table.numbers(i)
+        elif name and name not in out:
+            try:
+                out[name] = table.numbers(i)
+            except CsvFormatError:
+                pass
+    return out
 
 
 def read_timeseries(path: PathLike) -> dict[str, np.ndarray]:
@@ -203,7 +358,7 @@ def read_scenario_header(path: PathLike):
     from .toml_io import scenario_from_flat, tomllib
 
     lines = []
-    with open(path, encoding="utf-8") as fh:
+    with open(path, encoding="utf-8-sig") as fh:  # a spreadsheet may have added a BOM
         for line in fh:
             if not line.startswith("#"):
                 break

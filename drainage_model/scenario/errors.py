@@ -9,19 +9,69 @@ and the pieces are available as attributes: ``name`` (dotted, e.g. ``"coating.th
 ``value`` (what was given), ``valid`` (text of the valid range or set of values).
 :class:`ScenarioFileError` is the subclass for problems with a scenario file itself (malformed
 TOML, unknown tables or keys, a value of the wrong type).
+
+Numbers appear in messages as plain numbers (``-5e-09``), never as the ``repr`` of a NumPy
+scalar (``np.float64(-5e-09)``): :func:`format_value` unwraps NumPy scalars and arrays, and
+:func:`plain_numbers` rewrites any such ``repr`` that a caller put into a message text.
+
+Warnings: :class:`DrainageWarning` is the base class of the warnings this package issues for
+legal but suspicious input (:class:`PlausibilityWarning`, e.g. ``thickness = 54``, a bare number
+read as 54 m) and for runs that did not deliver everything asked for (:class:`RunWarning`,
+e.g. a profile time after the contact that ended the run). The CLI shows them as one line
+``drainage: warning: <message>``.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import re
 from typing import Any
 
-__all__ = ["ParameterError", "ScenarioFileError", "format_value"]
+__all__ = [
+    "DrainageWarning",
+    "ParameterError",
+    "PlausibilityWarning",
+    "RunWarning",
+    "ScenarioFileError",
+    "format_value",
+    "plain_numbers",
+]
+
+#: ``np.float64(-5e-09)``, ``np.int64(3)``, ``np.True_``, ``np.str_('x')``: NumPy >= 2 reprs.
+_NUMPY_REPR = re.compile(
+    r"\bnp\.(?:float|int|uint|complex|longdouble|clongdouble)\w*\((?P<num>[^()]*)\)"
+    r"|\bnp\.(?P<bool>True|False)_"
+    r"|\bnp\.(?:str|bytes)_\((?P<str>'[^']*'|\"[^\"]*\")\)"
+)
+
+
+def plain_numbers(text: str) -> str:
+    """``text`` with NumPy scalar reprs replaced by plain values: ``np.float64(-5e-09)`` ->
+    ``-5e-09``, ``np.True_`` -> ``True``, ``np.str_('x')`` -> ``'x'`` (messages are for
+    people; the NumPy type of a number is an implementation detail)."""
+
+    def repl(m: re.Match[str]) -> str:
+        return m.group("num") or m.group("bool") or m.group("str") or ""
+
+    return _NUMPY_REPR.sub(repl, str(text))
+
+
+def _unwrap_numpy(value: Any) -> Any:
+    """A NumPy scalar as the Python scalar it holds, an array as a (nested) list (both via
+    ``tolist``); anything else unchanged (NumPy is not imported here)."""
+    if type(value).__module__ == "numpy" and callable(getattr(value, "tolist", None)):
+        try:
+            return value.tolist()
+        except (TypeError, ValueError):
+            pass
+    return value
 
 
 def format_value(value: Any, unit: str = "") -> str:
-    """Short, unambiguous text for ``value`` in an error message (``repr`` precision)."""
+    """Short, unambiguous text for ``value`` in an error message (``repr`` precision; NumPy
+    scalars and arrays as plain numbers and lists)."""
+    value = _unwrap_numpy(value)
     if isinstance(value, bool) or value is None:
         text = repr(value)
     elif isinstance(value, float):
@@ -43,7 +93,7 @@ def format_value(value: Any, unit: str = "") -> str:
 
 
 def _one_line(text: str) -> str:
-    return " ".join(str(text).split())
+    return plain_numbers(" ".join(str(text).split()))
 
 
 class ParameterError(ValueError):
@@ -157,3 +207,20 @@ class ScenarioFileError(ParameterError):
             message=message,
             source=source,
         )
+
+
+class DrainageWarning(UserWarning):
+    """Base class of the warnings of drainage-model (legal input or a run that needs a note);
+    the CLI prints them as one line ``drainage: warning: <message>``."""
+
+
+class PlausibilityWarning(DrainageWarning):
+    """A legal value that is almost surely a slip: a bare number many orders of magnitude
+    from the parameter's scale (SI assumed: ``thickness = 54`` is 54 m), a key that the chosen
+    model ignores, a time outside the run. The message names the parameter, the value and
+    the plausible range."""
+
+
+class RunWarning(DrainageWarning):
+    """A run that did not deliver everything the scenario asked for, e.g. profile times after
+    the contact that ended the run (recorded in ``Result.unreached_profile_times``)."""

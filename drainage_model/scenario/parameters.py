@@ -16,7 +16,15 @@ Field metadata (``dataclasses.fields(cls)[i].metadata``) carries the physical di
 (``"length"``, ``"pressure"``, ...; see :data:`drainage_model.scenario.units.DIMENSIONS`), the kind
 of
 value and a one-line description; :mod:`drainage_model.scenario.toml_io` builds the scenario-file
-schema from it.
+schema from it. Quantities also carry a *plausible* band (``plausible = (lo, hi, text)``, SI, on
+``|value|``; 0 is never implausible) and a user unit (``unit_hint``): a bare number outside the
+band in a scenario or sweep file is legal but almost surely a unit slip (SI is assumed, so
+``thickness = 54`` is 54 m), and the loader warns (:class:`~.errors.PlausibilityWarning`).
+
+Defaults never make a valid input invalid: the dataclass defaults are the Fig. 4b values except
+for the two that depend on the run length, ``Protocol.profile_times`` (default: none) and
+``Protocol.output_interval`` (default: 0.5 s, or ``end_time`` if shorter). Only the built-in
+scenario (:meth:`Scenario.default`, ``Scenario()``) asks for the paper's profile at 71.2 s.
 """
 
 from __future__ import annotations
@@ -32,10 +40,15 @@ __all__ = [
     "COATING_MODELS",
     "ON_CONTACT_CHOICES",
     "SLIP_WALLS_CHOICES",
+    "DEFAULT_ACCURACY",
+    "MAX_ACCURACY",
+    "MIN_ACCURACY",
     "MAX_RADIAL_NODES",
     "MIN_RADIAL_NODES",
     "MAX_GAP_TO_RADIUS",
     "DEFAULT_OUTER_RADIUS_FACTOR",
+    "DEFAULT_OUTPUT_INTERVAL",
+    "FIG4B_PROFILE_TIMES",
     "Geometry",
     "Coating",
     "Fluid",
@@ -52,6 +65,12 @@ SLIP_WALLS_CHOICES = ("one", "both")
 ON_CONTACT_CHOICES = ("stop", "continue")
 
 MIN_RADIAL_NODES = 20
+#: Default target error of h(r, t) in the contact zone (m): well below what interferometry
+#: resolves (~1 nm), and at least as accurate as the fixed 200-node grid it replaced.
+DEFAULT_ACCURACY = 1e-10
+#: Accuracy bounds (m): below 1e-13 m the gap's own rounding (h is a sum of terms ~h0) and the
+#: pressure solve limit what can be attained; above 1 um nothing of the film is resolved.
+MIN_ACCURACY, MAX_ACCURACY = 1e-13, 1e-6
 #: Memory limit: the solver keeps dense N x N float64 matrices (elastic influence matrix,
 #: Jacobian, LU factors); at N = 4000 each one is 4000^2 * 8 B = 128 MB.
 MAX_RADIAL_NODES = 4000
@@ -60,9 +79,20 @@ DEFAULT_OUTER_RADIUS_FACTOR = 0.1
 #: The lubrication approximation needs h << R; h0 above 1 % of R is refused (this also catches
 #: unit slips such as "1974 um" for "1974 nm").
 MAX_GAP_TO_RADIUS = 0.01
+#: ``Protocol.output_interval`` when not given: 0.5 s, or the end time if the run is shorter.
+DEFAULT_OUTPUT_INTERVAL = 0.5
+#: Profile times of the built-in Fig. 4b scenario (:meth:`Scenario.default`), the paper's
+#: Fig. 5b; not a default of :class:`Protocol` (a shorter run would be invalid).
+FIG4B_PROFILE_TIMES: tuple[float, ...] = (71.2,)
 
 def _meta(dimension: str | None, kind: str, doc: str, **extra: Any) -> dict[str, Any]:
     return {"dimension": dimension, "kind": kind, "doc": doc, **extra}
+
+
+def _band(lo: float, hi: float, text: str, unit_hint: str = "") -> dict[str, Any]:
+    """Metadata of a plausible band: ``lo <= |value| <= hi`` (SI; ``text`` in user units) and
+    the unit a user most likely meant for a bare number (``unit_hint``, e.g. ``"um"``)."""
+    return {"plausible": (lo, hi, text), "unit_hint": unit_hint}
 
 
 def _fnum(x: float) -> str:
@@ -174,7 +204,8 @@ class Geometry:
     """Sphere-on-flat geometry. The sphere surface is the paraboloid ``r^2 / (2R)``."""
 
     sphere_radius: float = field(
-        default=19.1e-3, metadata=_meta("length", "quantity", "sphere radius R")
+        default=19.1e-3, metadata=_meta("length", "quantity", "sphere radius R",
+                                        **_band(1e-6, 1.0, "1 µm to 1 m", "mm"))
     )
 
     def __post_init__(self) -> None:
@@ -198,11 +229,12 @@ class Coating:
     thickness: float | None = field(
         default=54e-6,
         metadata=_meta("length", "quantity", "coating thickness delta (layered model)",
-                       optional=True),
+                       optional=True, **_band(1e-9, 1.0, "1 nm to 1 m", "um")),
     )
     youngs_modulus: float | None = field(
         default=1.05e6,
-        metadata=_meta("pressure", "quantity", "Young's modulus E (not rigid)", optional=True),
+        metadata=_meta("pressure", "quantity", "Young's modulus E (not rigid)", optional=True,
+                       **_band(1e3, 1e12, "1 kPa to 1 TPa", "MPa")),
     )
     poisson_ratio: float | None = field(
         default=0.5,
@@ -255,13 +287,16 @@ class Fluid:
     """
 
     viscosity: float = field(
-        default=0.2, metadata=_meta("viscosity", "quantity", "dynamic viscosity eta")
+        default=0.2, metadata=_meta("viscosity", "quantity", "dynamic viscosity eta",
+                                    **_band(1e-5, 1e3, "1e-5 to 1000 Pa*s", "mPa*s"))
     )
     shifted_plane: float = field(
-        default=35e-9, metadata=_meta("length", "quantity", "shifted no-slip plane h_s")
+        default=35e-9, metadata=_meta("length", "quantity", "shifted no-slip plane h_s",
+                                      **_band(0.0, 1e-3, "0 to 1 mm", "nm"))
     )
     slip_length: float = field(
-        default=0.0, metadata=_meta("length", "quantity", "Navier slip length b")
+        default=0.0, metadata=_meta("length", "quantity", "Navier slip length b",
+                                    **_band(0.0, 1e-3, "0 to 1 mm", "nm"))
     )
     slip_walls: str = field(
         default="both",
@@ -284,10 +319,12 @@ class Apparatus:
 
     spring_constant: float = field(
         default=165.3,
-        metadata=_meta("stiffness", "quantity", "spring constant k (inf: prescribed motion)"),
+        metadata=_meta("stiffness", "quantity", "spring constant k (inf: prescribed motion)",
+                       **_band(1e-4, 1e7, "1e-4 to 1e7 N/m, or inf")),
     )
     initial_gap: float = field(
-        default=1974e-9, metadata=_meta("length", "quantity", "initial central gap h0")
+        default=1974e-9, metadata=_meta("length", "quantity", "initial central gap h0",
+                                        **_band(1e-10, 1e-3, "0.1 nm to 1 mm", "nm"))
     )
 
     def __post_init__(self) -> None:
@@ -309,23 +346,32 @@ class Protocol:
     ``motor_stop_time`` (``None``: never stops), after which the motor is held: constant-force
     drainage through the spring. Output every ``output_interval`` (times ``k * dt``, plus
     ``end_time`` if it is not on that grid); full radial profiles at ``profile_times``.
+
+    The defaults fit any ``end_time``: ``output_interval = None`` (the default) means
+    :data:`DEFAULT_OUTPUT_INTERVAL` = 0.5 s, or ``end_time`` if that is shorter (the stored
+    value is always a number), and ``profile_times`` defaults to none. (The built-in Fig. 4b
+    scenario, :meth:`Scenario.default`, asks for :data:`FIG4B_PROFILE_TIMES`.)
     """
 
     drive_velocity: float = field(
         default=62e-9,
-        metadata=_meta("velocity", "quantity", "motor velocity V (> 0 approach, < 0 retraction)"),
+        metadata=_meta("velocity", "quantity", "motor velocity V (> 0 approach, < 0 retraction)",
+                       **_band(1e-15, 1e-3, "|V| from 1 fm/s to 1 mm/s, or 0", "nm/s")),
     )
     motor_stop_time: float | None = field(
         default=None,
         metadata=_meta("time", "quantity", "time the motor stops (none: never)", optional=True),
     )
     end_time: float = field(default=120.0, metadata=_meta("time", "quantity", "end time"))
-    output_interval: float = field(
-        default=0.5, metadata=_meta("time", "quantity", "time between output rows")
+    output_interval: float | None = field(
+        default=None,
+        metadata=_meta("time", "quantity",
+                       "time between output rows (default 0.5 s, at most end_time)"),
     )
     profile_times: tuple[float, ...] = field(
-        default=(71.2,),
-        metadata=_meta("time", "quantity_list", "times of the radial profiles (increasing)"),
+        default=(),
+        metadata=_meta("time", "quantity_list",
+                       "times of the radial profiles (increasing; default none)"),
     )
 
     def __post_init__(self) -> None:
@@ -333,6 +379,8 @@ class Protocol:
         end = _positive("protocol.end_time", self.end_time, "s")
         assert end is not None
         _set(self, "end_time", end)
+        if self.output_interval is None:  # the default: never longer than the run
+            _set(self, "output_interval", min(DEFAULT_OUTPUT_INTERVAL, end))
         _set(self, "output_interval",
              _positive("protocol.output_interval", self.output_interval, "s", hi=end,
                        hi_incl=True, note="at most protocol.end_time"))
@@ -365,25 +413,41 @@ class Protocol:
 class Numerics:
     """Solver controls.
 
-    ``rtol``/``atol``: local error tolerance of the adaptive time stepper (``atol`` in metres,
-    applied to the gap). ``radial_nodes``: number of radial grid nodes, between
-    :data:`MIN_RADIAL_NODES` and :data:`MAX_RADIAL_NODES` (dense N x N matrices). ``outer_radius``:
-    ``r_max`` where ``p = 0``; ``None`` means ``0.1 R``. ``on_contact``: ``"stop"`` the run when
-    the gap closes, or ``"continue"``. ``max_steps``: cap on accepted + rejected time steps.
+    ``accuracy`` (m): the target for the largest error of the film thickness h(r, t) over the
+    contact zone (h <= min h + 500 nm) at every output and profile time, space and time
+    discretisation together; the solver chooses the grid and the time tolerance that meet it
+    and reports its estimate (``Result.error_estimate``). ``radial_nodes`` (between
+    :data:`MIN_RADIAL_NODES` and :data:`MAX_RADIAL_NODES`; dense N x N matrices) and ``rtol``
+    (local error tolerance of the adaptive time stepper) override that choice when given
+    (``None``: chosen from ``accuracy``); ``atol`` (m) is the stepper's absolute tolerance on
+    the gap. ``outer_radius``: ``r_max`` where ``p = 0``; ``None`` means ``0.1 R``.
+    ``on_contact``: ``"stop"`` the run when the gap closes, or ``"continue"``. ``max_steps``:
+    cap on accepted + rejected time steps.
     """
 
-    rtol: float = field(
-        default=1e-6, metadata=_meta("dimensionless", "number", "relative tolerance")
+    accuracy: float = field(
+        default=DEFAULT_ACCURACY,
+        metadata=_meta("length", "quantity", "target error of h(r, t) in the contact zone",
+                       **_band(1e-13, 1e-6, "0.1 pm to 1 µm", "nm")),
+    )
+    rtol: float | None = field(
+        default=None,
+        metadata=_meta("dimensionless", "number", "relative tolerance (none: from accuracy)",
+                       optional=True),
     )
     atol: float = field(
-        default=1e-12, metadata=_meta("length", "quantity", "absolute tolerance on the gap")
+        default=1e-12, metadata=_meta("length", "quantity", "absolute tolerance on the gap",
+                                      **_band(1e-18, 1e-6, "1e-18 m to 1 µm", "nm"))
     )
-    radial_nodes: int = field(
-        default=200, metadata=_meta(None, "int", "number of radial grid nodes")
+    radial_nodes: int | None = field(
+        default=None,
+        metadata=_meta(None, "int", "number of radial grid nodes (none: from accuracy)",
+                       optional=True),
     )
     outer_radius: float | None = field(
         default=None,
-        metadata=_meta("length", "quantity", "outer radius r_max (none: 0.1 R)", optional=True),
+        metadata=_meta("length", "quantity", "outer radius r_max (none: 0.1 R)", optional=True,
+                       **_band(1e-6, 1.0, "1 µm to 1 m", "mm")),
     )
     on_contact: str = field(
         default="stop",
@@ -393,14 +457,18 @@ class Numerics:
     max_steps: int = field(default=200000, metadata=_meta(None, "int", "maximum time steps"))
 
     def __post_init__(self) -> None:
-        _set(self, "rtol", _number("numerics.rtol", self.rtol, lo=1e-12, hi=1e-1, hi_incl=True))
+        _set(self, "accuracy", _number("numerics.accuracy", self.accuracy, "m",
+                                       lo=MIN_ACCURACY, hi=MAX_ACCURACY, hi_incl=True))
+        _set(self, "rtol", _number("numerics.rtol", self.rtol, lo=1e-12, hi=1e-1, hi_incl=True,
+                                   optional=True))
         _set(self, "atol", _positive("numerics.atol", self.atol, "m"))
-        _set(self, "radial_nodes",
-             _integer("numerics.radial_nodes", self.radial_nodes, MIN_RADIAL_NODES,
-                      MAX_RADIAL_NODES,
-                      note="memory limit: the solver stores dense N x N float64 matrices, "
-                           f"{MAX_RADIAL_NODES} nodes = "
-                           f"{MAX_RADIAL_NODES**2 * 8 / 1e6:.0f} MB per matrix"))
+        if self.radial_nodes is not None:
+            _set(self, "radial_nodes",
+                 _integer("numerics.radial_nodes", self.radial_nodes, MIN_RADIAL_NODES,
+                          MAX_RADIAL_NODES,
+                          note="memory limit: the solver stores dense N x N float64 matrices, "
+                               f"{MAX_RADIAL_NODES} nodes = "
+                               f"{MAX_RADIAL_NODES**2 * 8 / 1e6:.0f} MB per matrix"))
         _set(self, "outer_radius",
              _positive("numerics.outer_radius", self.outer_radius, "m", optional=True))
         _set(self, "on_contact", _choice("numerics.on_contact", self.on_contact,
@@ -451,7 +519,8 @@ SECTIONS: dict[str, type] = {
 class Scenario:
     """A complete, validated run description (SI). ``Scenario()`` is the paper's Fig. 4b case:
     delta = 54 um, E = 1.05 MPa, nu = 0.5, R = 19.1 mm, h0 = 1974 nm, V = 62 nm/s,
-    eta = 0.2 Pa s, k = 165.3 N/m, h_s = 35 nm, 120 s, output every 0.5 s, profile at 71.2 s.
+    eta = 0.2 Pa s, k = 165.3 N/m, h_s = 35 nm, 120 s, output every 0.5 s, profile at 71.2 s
+    (the profile time belongs to this built-in case: a bare ``Protocol()`` asks for none).
 
     Cross-field checks: ``r_max <= R`` (the paraboloid needs r < R) and ``h0 <= 0.01 R``
     (lubrication, :data:`MAX_GAP_TO_RADIUS`).
@@ -461,7 +530,7 @@ class Scenario:
     coating: Coating = field(default_factory=Coating)
     fluid: Fluid = field(default_factory=Fluid)
     apparatus: Apparatus = field(default_factory=Apparatus)
-    protocol: Protocol = field(default_factory=Protocol)
+    protocol: Protocol = field(default_factory=lambda: Protocol(profile_times=FIG4B_PROFILE_TIMES))
     numerics: Numerics = field(default_factory=Numerics)
     name: str = "fig4b"
 

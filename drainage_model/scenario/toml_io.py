@@ -1,8 +1,9 @@
 """Scenario files (TOML) and flat dotted parameter maps.
 
-File format (every key optional; omitted keys take the Fig. 4b defaults of
-:class:`~drainage_model.scenario.parameters.Scenario`; quantities are numbers in SI or strings with
-units)::
+File format (every key optional; omitted keys take the Fig. 4b values of
+:class:`~drainage_model.scenario.parameters.Scenario`, except ``profile_times`` (default: none)
+and ``output_interval`` (default 0.5 s, or ``end_time`` if shorter), so that no default makes a
+valid file invalid; quantities are numbers in SI or strings with units)::
 
     name = "fig4b"                     # optional; default: the file name without .toml
     [geometry]
@@ -27,9 +28,10 @@ units)::
     output_interval = "0.5 s"
     profile_times = ["71.2 s"]
     [numerics]
-    rtol = 1e-6
+    accuracy = "0.1 nm"                # target error of h(r, t) in the contact zone
+    rtol = "auto"                      # default: chosen from accuracy (or a number)
     atol = "1e-12 m"
-    radial_nodes = 200
+    radial_nodes = "auto"              # default: chosen from accuracy (or an integer)
     outer_radius = "1.91 mm"           # default 0.1 * sphere_radius
     on_contact = "stop"                # "stop" | "continue"
     max_steps = 200000
@@ -37,6 +39,12 @@ units)::
 With ``coating.model = "rigid"`` omitted elastic keys become ``None`` (not used); with
 ``"half_space"`` an omitted thickness becomes ``None``. Optional quantities may also be given as
 the string ``"none"``.
+
+Legal but suspicious input in a file gives a
+:class:`~drainage_model.scenario.errors.PlausibilityWarning` (see :func:`plausibility_messages`):
+a bare number outside its parameter's plausible band (SI is assumed, so ``thickness = 54`` is
+54 m), a key ignored by the coating model, a motor stop at or after the end time. A sweep file
+given where a scenario is expected is refused with a hint to use ``drainage sweep``.
 
 The flat form (:func:`flatten_scenario`, :func:`scenario_from_flat`) uses dotted names,
 ``"geometry.sphere_radius"``, ``"coating.model"``, ..., plus ``"name"``; the FMU adapter uses
@@ -47,8 +55,11 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
+import numbers
 import os
 import sys
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -59,9 +70,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-from .errors import ParameterError, ScenarioFileError
+from .errors import ParameterError, PlausibilityWarning, ScenarioFileError, format_value
 from .parameters import SECTIONS, Scenario
-from .units import DIMENSIONS, to_si
+from .units import DIMENSIONS, format_quantity, to_si, unit_factor
 
 __all__ = [
     "ParameterSpec",
@@ -73,6 +84,8 @@ __all__ = [
     "save_scenario",
     "flatten_scenario",
     "scenario_from_flat",
+    "plausibility_messages",
+    "warn_implausible",
 ]
 
 PathLike = str | os.PathLike[str]
@@ -83,7 +96,9 @@ class ParameterSpec:
     """One scenario parameter: dotted ``name``, its ``section`` and ``key``, the ``kind``
     (``"quantity"``, ``"number"``, ``"quantity_list"``, ``"int"``, ``"choice"``, ``"str"``),
     physical ``dimension`` and SI ``unit`` (``""`` if none), whether ``None`` is allowed,
-    the allowed ``choices``, a one-line ``description`` and the ``default`` (SI)."""
+    the allowed ``choices``, a one-line ``description``, the ``default`` (SI, of the built-in
+    scenario), the ``plausible`` band ``(lo, hi, text)`` of ``|value|`` (SI; ``None``: no band)
+    and the user unit a bare number most likely meant (``unit_hint``)."""
 
     name: str
     section: str
@@ -95,6 +110,8 @@ class ParameterSpec:
     choices: tuple[str, ...]
     description: str
     default: Any
+    plausible: tuple[float, float, str] | None = None
+    unit_hint: str = ""
 
 
 def _build_specs() -> dict[str, ParameterSpec]:
@@ -120,6 +137,8 @@ def _build_specs() -> dict[str, ParameterSpec]:
                 choices=tuple(meta.get("choices", ())),
                 description=meta.get("doc", ""),
                 default=getattr(default_obj, f.name),
+                plausible=meta.get("plausible"),
+                unit_hint=meta.get("unit_hint", ""),
             )
     return specs
 
@@ -153,9 +172,9 @@ def _convert(spec: ParameterSpec, value: Any) -> Any:
     if value is None:
         return None
     kind = spec.kind
+    if spec.optional and isinstance(value, str) and value.strip().lower() in ("none", "auto"):
+        return None  # "auto" reads better for the numerics chosen from the accuracy
     if kind in ("quantity", "number"):
-        if spec.optional and isinstance(value, str) and value.strip().lower() == "none":
-            return None
         return to_si(value, spec.dimension or "dimensionless", spec.name)
     if kind == "quantity_list":
         if isinstance(value, (str, int, float)) and not isinstance(value, bool):
@@ -180,31 +199,66 @@ def _coating_fill(converted: dict[str, Any]) -> None:
         converted.setdefault("thickness", None)
 
 
+#: Top-level keys of a sweep file (:mod:`drainage_model.science.sweep`), not of a scenario.
+SWEEP_FILE_KEYS = ("base", "fixed", "grid", "cases")
+
+
 def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None,
-                       default_name: str | None = None) -> Scenario:
+                       default_name: str | None = None, warn: bool = False) -> Scenario:
     """Build a :class:`Scenario` from nested tables (the TOML layout, see module docstring).
 
-    Unknown tables or keys raise :class:`ScenarioFileError` naming the key; invalid values raise
-    :class:`ParameterError` naming the dotted parameter. ``source`` (a file name) is prefixed to
-    error messages. ``default_name`` is used when ``data`` has no ``name``.
+    Unknown tables or keys raise :class:`ScenarioFileError` naming the key (a sweep file says
+    so); invalid values raise :class:`ParameterError` naming the dotted parameter (and saying
+    when the value is a default, not in ``data``). ``source`` (a file name) is prefixed to
+    messages. ``default_name`` is used when ``data`` has no ``name``. With ``warn`` (what
+    :func:`load_scenario` does for a user's file; off for tables a program made, such as
+    :func:`scenario_to_dict` output), legal but implausible values give
+    :class:`PlausibilityWarning` (:func:`warn_implausible`).
     """
     try:
-        return _scenario_from_dict(data, default_name)
+        scenario, given = _scenario_from_dict(data, default_name)
     except ParameterError as exc:
         if source:
             raise exc.with_source(source) from None
         raise
+    if warn:
+        warn_implausible(scenario, given, source=source)
+    return scenario
 
 
-def _scenario_from_dict(data: Mapping[str, Any], default_name: str | None) -> Scenario:
+def _defaulted(exc: ParameterError, given: Mapping[str, Any]) -> ParameterError:
+    """``exc`` with a note if the parameter it names was not given (its default is invalid in
+    this combination, e.g. the default h0 = 1974 nm under a 0.1 mm sphere): the user must see
+    that the fix is to set the key, not to change one they wrote."""
+    dotted = exc.name.split("[", 1)[0]
+    if dotted not in _SPECS or dotted in given or exc.source:
+        return exc
+    note = (f" ({dotted} is not set in the file: this is its default value; set it for this "
+            "scenario)")
+    return type(exc)._rebuild({**exc._state(), "message": exc.message + note}, None)
+
+
+def _scenario_from_dict(data: Mapping[str, Any],
+                        default_name: str | None) -> tuple[Scenario, dict[str, Any]]:
+    """The scenario and the dotted keys given in ``data`` with their raw values."""
     if not isinstance(data, Mapping):
         raise ScenarioFileError("scenario", "a scenario must be a table of tables",
                                 value=data, valid="a mapping")
     top_level = ["name", *SECTIONS]
+    sweep_keys = [str(k) for k in data if k in SWEEP_FILE_KEYS]
+    if sweep_keys and any(k not in top_level for k in data):
+        found = ", ".join(repr(k) for k in sweep_keys)
+        raise ScenarioFileError(
+            sweep_keys[0],
+            f"this is a sweep file (top-level {found}), not a scenario: use "
+            "'drainage sweep SWEEP.toml --output DIR'",
+            value=sweep_keys[0], valid=", ".join(top_level),
+        )
     for key in data:
         if key not in top_level:
             raise _unknown(str(key), str(key), top_level, "table or key")
     kwargs: dict[str, Any] = {}
+    given: dict[str, Any] = {}
     if "name" in data:
         kwargs["name"] = _convert(_SPECS["name"], data["name"])
     elif default_name:
@@ -223,10 +277,17 @@ def _scenario_from_dict(data: Mapping[str, Any], default_name: str | None) -> Sc
             if key not in keys:
                 raise _unknown(dotted, str(key), keys, "key")
             converted[key] = _convert(_SPECS[dotted], value)
+            given[dotted] = value
         if section == "coating":
             _coating_fill(converted)
-        kwargs[section] = cls(**converted)
-    return Scenario(**kwargs)
+        try:
+            kwargs[section] = cls(**converted)
+        except ParameterError as exc:
+            raise _defaulted(exc, given) from None
+    try:
+        return Scenario(**kwargs), given
+    except ParameterError as exc:
+        raise _defaulted(exc, given) from None
 
 
 def load_scenario(path: PathLike) -> Scenario:
@@ -234,7 +295,8 @@ def load_scenario(path: PathLike) -> Scenario:
 
     Raises :class:`ScenarioFileError` for malformed TOML (message names the file and the line),
     unknown keys or wrong types, :class:`ParameterError` for invalid values (prefixed with the
-    file name) and :class:`OSError` if the file cannot be read.
+    file name) and :class:`OSError` if the file cannot be read. Legal but implausible values
+    give :class:`PlausibilityWarning` (:func:`plausibility_messages`).
     """
     path = Path(path)
     with open(path, "rb") as fh:
@@ -247,7 +309,7 @@ def load_scenario(path: PathLike) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioFileError(str(path), f"{path}: malformed TOML: {exc}",
                                 value=str(path), valid="a TOML document") from None
-    return scenario_from_dict(data, source=str(path), default_name=path.stem)
+    return scenario_from_dict(data, source=str(path), default_name=path.stem, warn=True)
 
 
 # ------------------------------------------------------------------------------ serialisation
@@ -321,3 +383,138 @@ def scenario_from_flat(values: Mapping[str, Any], base: Scenario | None = None) 
     }
     return Scenario(name=name, **sections)
 
+
+
+# ------------------------------------------------------------------------------- plausibility
+def _is_bare_number(value: Any) -> bool:
+    """A number, or a string that is a plain number ("54"): no unit, so SI is assumed."""
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, numbers.Real):
+        return True
+    if isinstance(value, str):
+        try:
+            float(value.strip())
+        except ValueError:
+            return False
+        return True
+    if isinstance(value, (list, tuple)):
+        return any(_is_bare_number(v) for v in value)
+    return False
+
+
+def _given(value: Any) -> bool:
+    """A key written with a value (not ``None`` / ``"none"``)."""
+    return value is not None and not (isinstance(value, str) and value.strip().lower() == "none")
+
+
+def _band_message(spec: ParameterSpec, raw: Any, value: float) -> str | None:
+    if spec.plausible is None:
+        return None
+    lo, hi, text = spec.plausible
+    size = abs(value)
+    if size == 0.0 or not math.isfinite(size) or lo <= size <= hi:
+        return None
+    what = spec.description.split(" (")[0]
+    message = (f"{spec.name} = {format_value(raw)} is a bare number, read in SI as "
+               f"{format_value(value, spec.unit)}: implausible for the {what} (plausible: "
+               f"{text})")
+    if spec.unit_hint and isinstance(raw, (int, float, str)):
+        try:
+            meant = value * unit_factor(spec.unit_hint)
+        except Exception:  # an unknown hint unit must not hide the warning
+            meant = math.nan
+        if lo <= abs(meant) <= hi:
+            number = raw.strip() if isinstance(raw, str) else format_value(raw)
+            return (f"{message}; did you mean \"{number} {spec.unit_hint}\"? Write the unit "
+                    "to silence this warning")
+    return message + "; write the unit to silence this warning"
+
+
+def _length_text(x: float) -> str:
+    """A length in the user unit that suits its size (nm, µm, mm or m)."""
+    for unit, factor in (("nm", 1e-9), ("um", 1e-6), ("mm", 1e-3)):
+        if abs(x) < 1000 * factor:
+            return format_quantity(x, unit)
+    return format_quantity(x, "m")
+
+
+PLAUSIBILITY_CHECKS = ("bands", "ignored", "times")
+
+
+def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
+                          checks: tuple[str, ...] = PLAUSIBILITY_CHECKS) -> list[str]:
+    """Why the keys ``given`` (dotted name -> value as written) look like slips in the valid
+    ``scenario``; empty if none. Legal input, so these are warnings, never errors:
+
+    * ``"bands"``: a bare number (no unit: SI is assumed) outside its parameter's plausible
+      band (:class:`ParameterSpec` ``plausible``; documented in the README), e.g.
+      ``thickness = 54`` (54 m), and a coating thicker than the sphere radius when either is a
+      bare number;
+    * ``"ignored"``: a key that the coating model ignores (``thickness`` with
+      ``"half_space"``, the elastic keys with ``"rigid"``);
+    * ``"times"``: ``protocol.motor_stop_time`` at or after ``protocol.end_time`` (the motor
+      never stops within the run), when either key is given.
+
+    ``checks`` selects which of these run (default: all).
+    """
+    messages: list[str] = []
+    flat = flatten_scenario(scenario)
+    out_of_band: set[str] = set()
+    for dotted, raw in given.items() if "bands" in checks else ():
+        spec = _SPECS.get(dotted)
+        if spec is None or not _is_bare_number(raw) or flat.get(dotted) is None:
+            continue
+        values = flat[dotted] if isinstance(flat[dotted], tuple) else (flat[dotted],)
+        raws = raw if isinstance(raw, (list, tuple)) else [raw] * len(values)
+        for raw_i, value in zip(raws, values, strict=False):
+            if isinstance(value, numbers.Real) and _is_bare_number(raw_i):
+                text = _band_message(spec, raw_i, float(value))
+                if text:
+                    messages.append(text)
+                    out_of_band.add(dotted)
+    c, g = scenario.coating, scenario.geometry
+    bare_size = any(_is_bare_number(given.get(k)) for k in
+                    ("coating.thickness", "geometry.sphere_radius"))
+    if "bands" in checks and c.model == "layered" and c.thickness is not None and bare_size \
+            and c.thickness > g.sphere_radius and not out_of_band & {
+                "coating.thickness", "geometry.sphere_radius"}:
+        messages.append(
+            f"coating.thickness = {_length_text(c.thickness)} is larger than "
+            f"geometry.sphere_radius = {_length_text(g.sphere_radius)}: implausible "
+            "for a coating (plausible: at most the sphere radius; a bare number is read in "
+            "SI); for a very thick layer use coating.model = \"half_space\"")
+    if "ignored" in checks and c.model != "layered":
+        keys = ("thickness",) if c.model == "half_space" else (
+            "thickness", "youngs_modulus", "poisson_ratio")
+        reason = ("an elastic half-space has no thickness" if c.model == "half_space"
+                  else "a rigid wall has no elastic constants")
+        for key in keys:
+            raw = given.get(f"coating.{key}")
+            users = "'layered'" if key == "thickness" else "'layered' and 'half_space'"
+            if _given(raw):
+                messages.append(
+                    f"coating.{key} = {format_value(raw)} is ignored by coating.model = "
+                    f"{c.model!r} ({reason}; the key is used only by {users}): remove it "
+                    "or change the model")
+    pr = scenario.protocol
+    if ("times" in checks and pr.motor_stop_time is not None
+            and pr.motor_stop_time >= pr.end_time
+            and ("protocol.motor_stop_time" in given or "protocol.end_time" in given)):
+        end = format_value(pr.end_time, "s")
+        messages.append(
+            f"protocol.motor_stop_time = {format_value(pr.motor_stop_time, 's')} is not "
+            f"before protocol.end_time = {end}: the motor never stops within the run (a stop "
+            f"takes effect in [0, {end}))")
+    return messages
+
+
+def warn_implausible(scenario: Scenario, given: Mapping[str, Any], *,
+                     source: str | None = None) -> list[str]:
+    """Issue one :class:`PlausibilityWarning` per :func:`plausibility_messages` entry (prefixed
+    with ``source``, a file name); returns the messages."""
+    messages = plausibility_messages(scenario, given)
+    prefix = f"{source}: " if source else ""
+    for text in messages:
+        warnings.warn(PlausibilityWarning(prefix + text), stacklevel=3)
+    return messages

@@ -15,7 +15,7 @@ from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["DIMENSIONS", "EXAMPLES", "to_si", "format_quantity"]
+__all__ = ["DIMENSIONS", "EXAMPLES", "to_si", "format_quantity", "unit_factor"]
 
 #: Physical dimension name -> SI unit expression.
 DIMENSIONS: dict[str, str] = {
@@ -130,6 +130,12 @@ def to_si(value: Any, dimension: str, name: str) -> float:
 def _dimension_text(dimensionality: Any) -> str:
     text = str(dimensionality)
     return "[dimensionless]" if text in ("", "dimensionless") else text
+
+
+def unit_factor(unit: str) -> float:
+    """SI value of one ``unit`` (``unit_factor("um") == 1e-6``); pint only for units the CLI
+    does not print."""
+    return _unit_factor(unit)
 
 
 def _unit_factor(unit: str) -> float:

@@ -4,7 +4,8 @@ Sweep file (TOML)::
 
     name = "thickness"                 # optional; default: the file name without .toml
     base = "fig4b.toml"                # optional scenario file, relative to this file
-                                       # (default: the built-in Fig. 4b scenario)
+                                       # (default: an empty scenario file, i.e. the Fig. 4b
+                                       #  values without profile times)
     [fixed]                            # optional: dotted parameters set in every case
     "numerics.radial_nodes" = 120
     [grid]                             # optional: the Cartesian product of these lists
@@ -17,7 +18,10 @@ Sweep file (TOML)::
 Keys are the dotted parameter names of :func:`~drainage_model.scenario.toml_io.scenario_from_flat`
 (quoted, ``"coating.thickness"``, or as TOML dotted keys, ``coating.thickness``); values are SI
 numbers or unit strings. The scenarios are ``cases x grid`` (either may be absent), each applied
-on top of ``base`` + ``[fixed]``; every scenario is validated before anything runs.
+on top of ``base`` + ``[fixed]``; every scenario is validated before anything runs, and legal but
+implausible values (a bare number far from its parameter's scale, a key the case's coating
+model ignores, a motor stop after the end) give one
+:class:`~drainage_model.scenario.errors.PlausibilityWarning` each (as for scenario files).
 
 Each scenario runs in a Dask task (:func:`run_case`) with BLAS pinned to one thread
 (threadpoolctl, on every worker and inside the task). The results are gathered into
@@ -108,8 +112,7 @@ def sweep_from_dict(data: Mapping[str, Any], *, root: PathLike = ".",
     """Build a :class:`SweepSpec` from the parsed TOML (see the module docstring). ``root``:
     directory that ``base`` is relative to. Errors are :class:`ScenarioFileError` /
     :class:`ParameterError` naming the key (prefixed with ``source``)."""
-    from ..scenario.parameters import Scenario
-    from ..scenario.toml_io import load_scenario, scenario_from_flat
+    from ..scenario.toml_io import load_scenario, scenario_from_dict, scenario_from_flat
 
     where = f"{source}: " if source else ""
 
@@ -124,8 +127,8 @@ def sweep_from_dict(data: Mapping[str, Any], *, root: PathLike = ".",
     if not isinstance(name, str) or not name.strip():
         raise fail("name", "'name' must be a non-empty string")
     base_path = data.get("base")
-    if base_path is None:
-        base = Scenario.default()
+    if base_path is None:  # like an empty scenario file: defaults valid for any end time
+        base = scenario_from_dict({}, default_name="fig4b")
     elif isinstance(base_path, str):
         path = Path(root) / base_path
         try:
@@ -165,7 +168,7 @@ def sweep_from_dict(data: Mapping[str, Any], *, root: PathLike = ".",
             swept.append(key)
     grid_keys = list(grid)
     combos = list(itertools.product(*(grid[k] for k in grid_keys))) if grid_keys else [()]
-    scenarios, values = [], []
+    scenarios, values, case_of = [], [], []
     for case in flat_cases:
         for combo in combos:
             v = {k: case[k] for k in case if k != "name"}
@@ -180,7 +183,30 @@ def sweep_from_dict(data: Mapping[str, Any], *, root: PathLike = ".",
                 msg = f"case {i} ({scen_name}): {exc}"
                 raise ScenarioFileError(exc.name, where + msg, value=exc.value) from None
             values.append(v)
+            case_of.append({k: case[k] for k in case if k != "name"})
+    _warn_implausible(scenarios, values, case_of, fixed, where)
     return SweepSpec(name=name, base=base, scenarios=scenarios, values=values, swept=swept)
+
+
+def _warn_implausible(scenarios: list[Any], values: list[dict[str, Any]],
+                      cases: list[dict[str, Any]], fixed: Mapping[str, Any],
+                      where: str) -> None:
+    """One :class:`PlausibilityWarning` per distinct message over all scenarios (``values``:
+    each scenario's case + grid values, ``cases``: its case's own values). Keys ignored by the
+    coating model are reported only when the case itself sets them: a ``[fixed]`` or
+    ``[grid]`` thickness over cases that include a half-space is a normal sweep design."""
+    import warnings
+
+    from ..scenario.errors import PlausibilityWarning
+    from ..scenario.toml_io import plausibility_messages
+
+    seen: list[str] = []
+    for scen, v, case in zip(scenarios, values, cases, strict=True):
+        messages = plausibility_messages(scen, {**fixed, **v}, checks=("bands", "times"))
+        messages += plausibility_messages(scen, case, checks=("ignored",))
+        seen += [m for m in messages if m not in seen]
+    for text in seen:
+        warnings.warn(PlausibilityWarning(where + text), stacklevel=3)
 
 
 def load_sweep(path: PathLike) -> SweepSpec:
@@ -211,7 +237,9 @@ def _pin_blas() -> None:
 
 def run_case(scenario) -> dict[str, Any]:
     """Simulate one scenario (on a worker) and return its summary and arrays (plain numpy and
-    Python types). A solver failure gives ``status = "failed: ..."`` and NaN outputs."""
+    Python types). A solver failure gives ``status = "failed: ..."`` and NaN outputs.
+    ``"notes"``: warnings for the user (e.g. profile times after the contact that ended the
+    run), issued by :func:`run_sweep` in the main process."""
     from threadpoolctl import threadpool_limits
 
     from ..solver.simulation import simulate
@@ -227,7 +255,7 @@ def run_case(scenario) -> dict[str, Any]:
             summary.update(status=f"failed: {' '.join(str(exc).split())}", shape_class="",
                            wall_time=time.perf_counter() - wall0, steps=0)
             return {"summary": summary, "series": None, "profiles": None,
-                    "worker_pid": os.getpid()}
+                    "worker_pid": os.getpid(), "notes": []}
     shapes = np.asarray(res.shape_classes or [], dtype=object)
     not_convex = np.nonzero(shapes != "convex")[0]
     i_min = int(np.argmin(res.minimum_gap)) if res.time.size else 0
@@ -252,8 +280,9 @@ def run_case(scenario) -> dict[str, Any]:
         "deformation": np.array([p.deformation for p in res.profiles]),
         "shape_class": [p.shape_class for p in res.profiles],
     }
+    unreached = res.unreached_profiles_message()
     return {"summary": summary, "series": series, "profiles": profiles,
-            "worker_pid": os.getpid()}
+            "worker_pid": os.getpid(), "notes": [unreached] if unreached else []}
 
 
 # ------------------------------------------------------------------------------- the sweep
@@ -299,30 +328,78 @@ class PinBlasPlugin(_WorkerPluginBase):
 
 
 @contextlib.contextmanager
+def _sigint_blocked():
+    """Block SIGINT (Ctrl-C) in this thread while the block runs, e.g. while a local cluster
+    spawns its worker processes. Threads and processes started meanwhile inherit the blocked
+    mask (POSIX keeps it across ``exec``), so the workers never see Ctrl-C: they print no
+    tracebacks and are shut down by the cluster instead. A Ctrl-C pressed meanwhile stays
+    pending and is delivered here, as KeyboardInterrupt, when the block ends. No-op where
+    ``signal.pthread_sigmask`` does not exist (Windows) or outside the main thread."""
+    import signal
+    import threading
+
+    if (not hasattr(signal, "pthread_sigmask")
+            or threading.current_thread() is not threading.main_thread()):
+        yield
+        return
+    from multiprocessing import resource_tracker
+
+    # Start multiprocessing's resource tracker first: starting it later (at the first spawn)
+    # would unblock SIGINT in the spawning thread (it blocks and then unblocks it itself).
+    resource_tracker.ensure_running()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _silence_on_error(exc_type, exc, tb) -> bool:
+    """Exit callback: silence the ``distributed`` loggers of this process if the block raised
+    (Ctrl-C, an error): the shutdown of an interrupted cluster logs cancelled tasks and closed
+    comms, consequences of the interrupt rather than news; the CLI prints one line."""
+    import logging
+
+    if exc_type is not None:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+    return False
+
+
+@contextlib.contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None, *,
                 connect_timeout: str = "20s"):
     """A ``dask.distributed.Client``: connected to ``scheduler`` (an address such as
     ``tcp://host:8786``) or to a fresh ``LocalCluster`` of ``workers`` single-threaded worker
-    processes (default: the CPU count). Closed (and the cluster shut down) on exit."""
+    processes (default: the CPU count). Closed (and the cluster shut down) on exit.
+
+    The local workers are started with SIGINT blocked (:func:`_sigint_blocked`): Ctrl-C
+    interrupts this process only, which then closes the cluster quietly (worker logs below
+    ERROR, and after an error or interrupt all ``distributed`` logs of this process, are
+    silenced)."""
     import logging
 
     from dask.distributed import Client, LocalCluster
 
     logging.getLogger("distributed").setLevel(logging.WARNING)
-    if scheduler:
-        try:
-            client = Client(scheduler, timeout=connect_timeout)
-        except (OSError, TimeoutError) as exc:
-            raise SchedulerError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
-                                 f"{' '.join(str(exc).split())}") from None
-        with client:
-            yield client
-        return
-    n = workers or os.cpu_count() or 1
-    env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                      dashboard_address=None, env=env, silence_logs=logging.WARNING) \
-            as cluster, Client(cluster) as client:
+    with contextlib.ExitStack() as stack:
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout=connect_timeout)
+            except (OSError, TimeoutError) as exc:
+                raise SchedulerError(f"cannot connect to the Dask scheduler at {scheduler!r}: "
+                                     f"{' '.join(str(exc).split())}") from None
+            stack.enter_context(client)
+        else:
+            n = workers or os.cpu_count() or 1
+            env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+            with _sigint_blocked():
+                cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                       dashboard_address=None, env=env,
+                                       silence_logs=logging.ERROR)
+                stack.enter_context(cluster)
+                stack.push(_silence_on_error)
+            client = stack.enter_context(Client(cluster))
+        stack.push(_silence_on_error)
         yield client
 
 
@@ -358,9 +435,22 @@ def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | N
         compute = time.perf_counter() - t0
         address = cl.scheduler.address if cl.scheduler is not None else ""
     pids = sorted({o["worker_pid"] for o in outputs if o is not None})
+    _issue_notes(spec, outputs)
     return SweepResult(spec=spec, outputs=outputs, workers=n_workers, compute_time=compute,
                        total_time=time.perf_counter() - total0, scheduler=str(address),
                        worker_pids=pids)
+
+
+def _issue_notes(spec: SweepSpec, outputs: Sequence[dict[str, Any] | None]) -> None:
+    """One :class:`~drainage_model.scenario.errors.RunWarning` per case note (the workers'
+    warnings would be lost or printed as raw multi-line text in their processes)."""
+    import warnings
+
+    from ..scenario.errors import RunWarning
+
+    for i, (scen, out) in enumerate(zip(spec.scenarios, outputs, strict=True)):
+        for note in (out or {}).get("notes", ()):
+            warnings.warn(RunWarning(f"case {i} ({scen.name}): {note}"), stacklevel=3)
 
 
 # ---------------------------------------------------------------------------------- outputs

@@ -60,7 +60,8 @@ only:
   as "adaptive" without the adaptation (plain iteration diverges at strong coupling).
 
 Both iterations converge to the same discrete backward-Euler solution (to ``tol``), whose
-global time error is first order, ``O(dt)``: measured on Fig. 4b (tests/solver/test_picard_scheme.py)
+global time error is first order, ``O(dt)``: measured on Fig. 4b
+(tests/solver/test_picard_scheme.py)
 by halving ``dt_hat``.
 
 Use :func:`simulate_picard` (same :class:`~drainage_model.solver.result.Result` as

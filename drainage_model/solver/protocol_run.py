@@ -24,9 +24,14 @@ __all__ = ["run_protocol"]
 
 def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
                  progress: Callable[[float, float], None] | None = None,
-                 track_shape: bool = False, min_dimple_depth: float = 1e-12) -> Result:
+                 track_shape: bool = False, min_dimple_depth: float = 1e-12,
+                 keep_gaps: bool = False) -> Result:
     """Integrate ``sol`` (already built for ``scenario``) over the protocol; ``wall0`` is the
-    ``perf_counter`` time the run started (its set-up, ``setup_time`` s, included)."""
+    ``perf_counter`` time the run started (its set-up, ``setup_time`` s, included).
+
+    ``keep_gaps=True`` also stores the nodal gap h(r_i) at every output and profile time in
+    ``result.extra["gap_times"]`` and ``result.extra["gaps"]`` (what an error estimate
+    compares)."""
     pr = scenario.protocol
     t_out = output_times(pr.end_time, pr.output_interval)
     t_prof = np.asarray(sorted(pr.profile_times), dtype=float)
@@ -68,8 +73,13 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     profiles = []
     tp_set = set(t_prof.tolist())
     out_t = []
+    gap_t, gaps = [], []
     for t, p, keep in zip(times, pressures, is_out, strict=True):
-        o = sol.outputs_at(t, p, xm(t))
+        h = sol.gap(t, p, xm(t))
+        o = sol.outputs_at(t, p, xm(t), h=h)
+        if keep_gaps and (keep or t in tp_set):
+            gap_t.append(float(t))
+            gaps.append(h)
         if keep:
             out_t.append(t)
             for k in cols:
@@ -80,14 +90,20 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
         if t in tp_set:
             r, h, pp, w = sol.profile_at(t, p, xm(t))
             m = classify_profile(r, h, min_dimple_depth)
-            profiles.append(Profile(float(t), r, h, pp, w, m.shape_class, m.dimple_radii))
+            profiles.append(Profile(float(t), r, h, pp, w, m.shape_class, m.dimple_radii,
+                                    m.secondary_radius))
     r, h, *_ = sol.profile_at(times[-1], pressures[-1], xm(times[-1]))
     final = classify_profile(r, h, min_dimple_depth)
     stats = dict(sol.stats)
     stats["wall_time"] = _time.perf_counter() - wall0
     stats["setup_time"] = setup_time
     stats["radial_nodes"] = sol.grid.n_nodes
+    extra = {}
+    if keep_gaps:
+        extra["gap_times"] = np.asarray(gap_t)
+        extra["gaps"] = np.asarray(gaps)
     return Result(scenario=scenario, time=np.asarray(out_t),
                   **{k: np.asarray(v) for k, v in cols.items()}, profiles=profiles,
                   shape_class=final.shape_class, dimple_radii=final.dimple_radii,
-                  contact=sol.contact, stats=stats, shape_classes=shapes)
+                  contact=sol.contact, stats=stats, shape_classes=shapes, extra=extra,
+                  secondary_radius=final.secondary_radius)

@@ -1,24 +1,77 @@
 """What a run returns: the time series, profiles and statistics of one scenario (SI units).
 
 Shared by every way of running a scenario (the stepping solver, the paper's Picard scheme, the
-rigid scalar shortcut), so that they return the same :class:`Result`.
+rigid scalar shortcut), so that they return the same :class:`Result`; its construction
+(:meth:`Result.__post_init__`) is also where every runner's output gets the same two
+corrections:
+
+* **No negative gaps from rounding.** At contact (the gap closing to 0, located by root
+  finding) the computed gap can end a rounding error below zero (``-4.2e-22 m``). A fluid film
+  cannot be thinner than nothing, and "contact" is the physical answer, so gap values in
+  ``[-ROUNDING_GAP * h0, 0)`` (``central_gap``, ``minimum_gap``, the profiles' ``gap``) are
+  stored as 0; ``extra["clamped_gap"]`` keeps the most negative of them (m) so that the summary
+  can say so. Larger negative values are not rounding and are kept: only a film continued past
+  contact (``numerics.on_contact = "continue"``) with a shifted plane h_s has them, and there
+  ``h > -h_s`` (the film ``h + h_s`` stays open) is the model's answer.
+* **Profile times not reached are recorded.** A run that stops at contact
+  (``numerics.on_contact = "stop"``) before a requested profile time cannot deliver that
+  profile: the times are listed in :attr:`Result.unreached_profile_times`, and
+  :meth:`Result.unreached_profiles_message` is the text of the
+  :class:`~drainage_model.scenario.errors.RunWarning` that the CLI issues.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .stepper import ContactEvent
+__all__ = ["ContactEvent", "ErrorEstimate", "Profile", "Result", "output_times"]
 
-__all__ = ["Profile", "Result", "output_times"]
+#: Result columns that are fluid-film thicknesses (>= 0); ``separation`` is not one (it is the
+#: undeformed separation, negative once the surfaces are pressed into each other).
+GAP_COLUMNS = ("central_gap", "minimum_gap")
+#: Negative gaps down to this fraction of h0 are rounding (the contact root is found to ~1e-22 m
+#: on micrometre gaps); 1e-9 h0 is ~2 fm for the paper's h0, far above rounding and far below
+#: any film a solver resolves.
+ROUNDING_GAP = 1e-9
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """First time the minimum gap reached zero, and where."""
+
+    time: float
+    radius: float
+
+
+@dataclass(frozen=True)
+class ErrorEstimate:
+    """A run's own error estimate (SI; see :mod:`drainage_model.solver.error_estimate`):
+    largest estimated errors of the central gap, the minimum gap and the profile h(r, t) over
+    the contact zone (m), of the force (relative), the space and time parts at the profile
+    maximum (m), the ``accuracy`` asked for (m), whether it was ``met``, the ``method``
+    (``"richardson"``, ``"exact_rigid_ode"``) and the companion grid's node count."""
+
+    central_gap: float
+    minimum_gap: float
+    profile: float
+    force: float
+    space: float
+    time: float
+    accuracy: float
+    met: bool
+    method: str
+    companion_nodes: int | None = None
 
 
 @dataclass(frozen=True)
 class Profile:
-    """Radial profiles at one time (SI): gap h, pressure p, deformation w; and their shape."""
+    """Radial profiles at one time (SI): gap h, pressure p, deformation w; and their shape
+    (``dimple_radii``: the off-centre minima; ``secondary_radius``: a wimple's r_d2, see
+    :mod:`drainage_model.physics.morphology`)."""
 
     time: float
     r: np.ndarray
@@ -27,11 +80,18 @@ class Profile:
     deformation: np.ndarray
     shape_class: str
     dimple_radii: tuple[float, ...]
+    secondary_radius: float | None = None
 
 
 @dataclass
 class Result:
-    """Time series (arrays named like the CSV columns), profiles, statistics and scenario."""
+    """Time series (arrays named like the CSV columns), profiles, statistics and scenario.
+
+    ``dimple_radii`` and ``secondary_radius`` describe the final profile (r_d1 is
+    ``dimple_radii[-1]``; r_d2, the inner radius of a wimple, is ``secondary_radius``).
+    ``unreached_profile_times`` (set on construction): the scenario's profile times for which
+    the run has no profile (it ended earlier, at contact).
+    """
 
     scenario: object
     time: np.ndarray
@@ -50,6 +110,61 @@ class Result:
     stats: dict
     shape_classes: list[str] | None = None
     extra: dict = field(default_factory=dict)
+    error_estimate: ErrorEstimate | None = None
+    secondary_radius: float | None = None
+    unreached_profile_times: tuple[float, ...] = field(default=(), init=False)
+
+    def __post_init__(self) -> None:
+        self._clamp_negative_gaps()
+        self._record_unreached_profiles()
+
+    def _clamp_negative_gaps(self) -> None:
+        apparatus = getattr(self.scenario, "apparatus", None)
+        floor = -ROUNDING_GAP * float(getattr(apparatus, "initial_gap", 1e-6))
+        lowest = math.inf
+
+        def clamp(values: np.ndarray) -> np.ndarray | None:
+            nonlocal lowest
+            values = np.asarray(values, dtype=float)
+            rounding = (values < 0.0) & (values >= floor)
+            if not rounding.any():
+                return None
+            lowest = min(lowest, float(values[rounding].min()))
+            return np.where(rounding, 0.0, values)
+
+        for name in GAP_COLUMNS:
+            fixed = clamp(getattr(self, name))
+            if fixed is not None:
+                setattr(self, name, fixed)
+        for i, prof in enumerate(self.profiles):
+            fixed = clamp(prof.gap)
+            if fixed is not None:
+                self.profiles[i] = dataclasses.replace(prof, gap=fixed)
+        if lowest < 0.0:
+            self.extra["clamped_gap"] = lowest
+
+    def _record_unreached_profiles(self) -> None:
+        protocol = getattr(self.scenario, "protocol", None)
+        requested = tuple(getattr(protocol, "profile_times", ()) or ())
+        reached = {float(p.time) for p in self.profiles}
+        self.unreached_profile_times = tuple(float(t) for t in requested
+                                             if float(t) not in reached)
+
+    def unreached_profiles_message(self) -> str | None:
+        """One line on the profile times this run did not reach (``None`` if none): what a
+        :class:`~drainage_model.scenario.errors.RunWarning` says. The callers that face a
+        user warn (``drainage run``, ``drainage sweep``); the run itself does not, because
+        one scenario may be run several times (the error estimate's companion run)."""
+        missing = self.unreached_profile_times
+        if not missing:
+            return None
+        times = ", ".join(f"{t:g} s" for t in missing)
+        end = float(self.time[-1]) if len(self.time) else 0.0
+        why = (f"the run stopped at contact at t = {self.contact.time:.6g} s "
+               "(numerics.on_contact = 'stop')" if self.contact is not None
+               else f"the run ended at t = {end:.6g} s")
+        return (f"protocol.profile_times: no profile at {times}: {why}; the profile output "
+                "has no rows for them")
 
     def column(self, name: str) -> np.ndarray:
         return getattr(self, name)

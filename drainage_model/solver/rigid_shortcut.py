@@ -61,7 +61,7 @@ from scipy.integrate import solve_ivp
 
 from ..physics.lubrication import LubricationOperator, Mobility
 from ..physics.morphology import classify_profile
-from .stepper import ContactEvent
+from .result import ContactEvent
 
 __all__ = ["simulate_rigid_scalar", "rigid_shortcut_error_bound", "rigid_shortcut_error_terms",
            "film_factor", "fv_film_factor", "SAFETY", "C_HS_RATE", "C_HS_ACCEL", "U0_HS"]

@@ -1,5 +1,13 @@
 """Run a scenario: the one entry point that picks how (stepping solver, the paper's Picard
-scheme, or the rigid scalar shortcut) and returns a :class:`~drainage_model.solver.result.Result`.
+scheme, or the rigid scalar shortcut), meets ``numerics.accuracy`` and returns a
+:class:`~drainage_model.solver.result.Result` with its own error estimate.
+
+Accuracy (issue 12): the grid and time tolerance come from
+:func:`~drainage_model.solver.numerics_plan.plan_numerics`; a companion run on the nested grid
+of every second node gives the Richardson estimate (:mod:`.error_estimate`). When an automatic
+grid misses the target, the run is repeated on a grid with at least twice the panels (the run
+just made becomes the companion), at most ``MAX_REFINEMENTS`` times; the estimate of the
+result returned says whether the target was met.
 """
 
 from __future__ import annotations
@@ -7,28 +15,37 @@ from __future__ import annotations
 import time as _time
 from collections.abc import Callable
 
+from .error_estimate import richardson_estimate, time_error_bound
+from .numerics_plan import MAX_AUTO_PANELS, refined_plan
 from .protocol_run import run_protocol
-from .result import Profile, Result, output_times
+from .result import ErrorEstimate, Profile, Result, output_times
 from .stepper import DrainageSolver
 
-__all__ = ["Profile", "Result", "output_times", "simulate"]
+__all__ = ["MAX_REFINEMENTS", "Profile", "Result", "output_times", "simulate"]
+
+#: How often an automatic grid is refined when its estimate misses the accuracy.
+MAX_REFINEMENTS = 2
 
 
 def simulate(scenario, *, progress: Callable[[float, float], None] | None = None,
              track_shape: bool = False, solver: DrainageSolver | None = None,
-             min_dimple_depth: float = 1e-12, method: str = "ndf", shortcuts: bool = False,
+             min_dimple_depth: float = 1e-12, method: str = "ndf",
+             shortcuts: bool | None = None, error_estimate: bool = True,
              **method_options) -> Result:
     """Run ``scenario`` (a :class:`~drainage_model.scenario.parameters.Scenario`) and return a
     Result.
 
     ``track_shape=True`` also classifies the profile at every output time
     (``result.shape_classes``); otherwise only the profile times and the final state are.
-    ``method="ndf"`` (default) is the adaptive solver of drainage_model.solver.stepper;
+    ``method="ndf"`` (default) is the adaptive solver of drainage_model.solver.stepper on the
+    grid and tolerance that meet ``numerics.accuracy``, with ``result.error_estimate`` from a
+    companion run (``error_estimate=False`` skips it: one run, no estimate, no refinement);
     ``method="picard"`` the paper's own fixed-step fixed-point scheme
-    (drainage_model.solver.picard_scheme; ``method_options`` go to it). With ``shortcuts=True`` a
-    rigid wall runs as the exact scalar ODE of drainage_model.solver.rigid_shortcut (same Result,
-    15-30 ms) instead of the N-node finite-volume model (opt-in: its LSODA step sequence is
-    not exactly scale invariant, see tests/stress/test_invariance.py).
+    (drainage_model.solver.picard_scheme; ``method_options`` go to it). A rigid wall with
+    automatic numerics (``numerics.radial_nodes`` none) runs as the exact scalar ODE of
+    drainage_model.solver.rigid_shortcut (the continuum limit, no space error);
+    ``shortcuts=True`` asks for it with explicit numerics too, ``shortcuts=False`` never uses
+    it. A caller-supplied ``solver`` is integrated as it is (no estimate).
     """
     if method == "picard":
         from .picard_scheme import simulate_picard
@@ -39,12 +56,78 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         raise ValueError(f"method = {method!r} is invalid: must be 'ndf' or 'picard'")
     if method_options:
         raise TypeError(f"unexpected options for method 'ndf': {sorted(method_options)}")
-    if solver is None and shortcuts and scenario.coating.model == "rigid":
-        from .rigid_shortcut import simulate_rigid_scalar
-
-        return simulate_rigid_scalar(scenario, track_shape=track_shape)
+    nm = scenario.numerics
+    rigid = scenario.coating.model == "rigid"
+    if shortcuts is None:
+        shortcuts = nm.radial_nodes is None
+    if solver is None and rigid and shortcuts:
+        return _rigid(scenario, track_shape)
     wall0 = _time.perf_counter()
-    sol = solver if solver is not None else DrainageSolver(scenario)
+    if solver is not None:
+        return run_protocol(scenario, solver, wall0=wall0, setup_time=0.0, progress=progress,
+                            track_shape=track_shape, min_dimple_depth=min_dimple_depth)
+    sol = DrainageSolver(scenario)
+    plan = sol.plan
     setup_time = _time.perf_counter() - wall0
-    return run_protocol(scenario, sol, wall0=wall0, setup_time=setup_time, progress=progress,
-                        track_shape=track_shape, min_dimple_depth=min_dimple_depth)
+    opts = dict(track_shape=track_shape, min_dimple_depth=min_dimple_depth,
+                keep_gaps=error_estimate)
+    res = run_protocol(scenario, sol, wall0=wall0, setup_time=setup_time, progress=progress,
+                       **opts)
+    if not error_estimate:
+        return res
+    fine_grid = sol.grid
+    comp = _run(scenario, plan.companion, plan.rtol, opts)
+    est = _estimate(scenario, res, comp, fine_grid, plan.companion, plan.rtol)
+    refinements = 0
+    while (not est.met and plan.origin == "accuracy" and refinements < MAX_REFINEMENTS
+           and fine_grid.n_nodes - 1 < MAX_AUTO_PANELS):
+        plan = refined_plan(plan, est.space, nm.accuracy)
+        refinements += 1
+        if plan.companion is fine_grid:
+            comp = res
+        else:
+            comp = _run(scenario, plan.companion, plan.rtol, opts)
+        res = _run(scenario, plan.grid, plan.rtol, opts, progress=progress)
+        fine_grid = plan.grid
+        est = _estimate(scenario, res, comp, fine_grid, plan.companion, plan.rtol)
+    for r in (res, comp):
+        r.extra.pop("gaps", None)
+        r.extra.pop("gap_times", None)
+    res.error_estimate = est
+    res.stats.update(wall_time=_time.perf_counter() - wall0, setup_time=setup_time,
+                     rtol=plan.rtol, radial_nodes=fine_grid.n_nodes,
+                     companion_nodes=plan.companion.n_nodes, accuracy_refinements=refinements,
+                     pilot_wall_time=plan.pilot_wall_time, grid_origin=plan.origin)
+    return res
+
+
+def _run(scenario, grid, rtol, opts, progress=None) -> Result:
+    t0 = _time.perf_counter()
+    sol = DrainageSolver(scenario, grid=grid, rtol=rtol)
+    return run_protocol(scenario, sol, wall0=t0, setup_time=_time.perf_counter() - t0,
+                        progress=progress, **opts)
+
+
+def _estimate(scenario, fine: Result, comp: Result, grid, comp_grid, rtol) -> ErrorEstimate:
+    nm = scenario.numerics
+    return richardson_estimate(fine, comp, r_fine=grid.r, r_coarse=comp_grid.r, rtol=rtol,
+                               atol=nm.atol, shifted_plane=scenario.fluid.shifted_plane,
+                               accuracy=nm.accuracy)
+
+
+def _rigid(scenario, track_shape: bool) -> Result:
+    """The exact scalar ODE of a rigid sphere; its estimate is the ODE's time tolerance."""
+    from .rigid_shortcut import _ODE_RTOL, simulate_rigid_scalar
+
+    res = simulate_rigid_scalar(scenario, track_shape=track_shape)
+    nm = scenario.numerics
+    hs = scenario.fluid.shifted_plane
+    if res.time.size:
+        gap = float(time_error_bound(float(res.central_gap.max()) + hs, _ODE_RTOL, 0.0))
+    else:
+        gap = 0.0
+    res.error_estimate = ErrorEstimate(
+        central_gap=gap, minimum_gap=gap, profile=gap, force=2 * _ODE_RTOL, space=0.0,
+        time=gap, accuracy=nm.accuracy, met=gap <= nm.accuracy, method="exact_rigid_ode")
+    return res
+

@@ -39,13 +39,15 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg.lapack import dgetrf, dgetrs
-from scipy.optimize import brentq
 
 from ..physics.elastic_operator import elastic_matrix_for
 from ..physics.lubrication import LubricationOperator, Mobility
-from ..physics.radial_grid import RadialGrid, stretched_grid
+from ..physics.radial_grid import RadialGrid
+from ..physics.root_finding import brentq  # not scipy.optimize (issue 12)
 from . import bdf_tables as bt
 from .blas_threads import limit_blas_threads
+from .numerics_plan import default_grid, plan_numerics, rtol_for  # noqa: F401  (default_grid re-exported)
+from .result import ContactEvent
 
 NEWTON_MAXITER = 4
 # The LU of C - c J is kept while c stays within this ratio of the c it was built with (as
@@ -83,14 +85,6 @@ class DrainageSolverError(RuntimeError):
 
 
 @dataclass(frozen=True)
-class ContactEvent:
-    """First time the minimum gap reached zero, and where."""
-
-    time: float
-    radius: float
-
-
-@dataclass(frozen=True)
 class Outputs:
     """Scalar outputs at the solver's current time (SI)."""
 
@@ -106,24 +100,25 @@ class Outputs:
     contact: bool
 
 
-def default_grid(scenario) -> RadialGrid:
-    """Stretched grid: ~60 % of the panels within 2.5 sqrt(R h0) (the contact/dimple zone)."""
-    R = scenario.geometry.sphere_radius
-    h0 = scenario.apparatus.initial_gap
-    r_max = scenario.outer_radius
-    fine = 2.5 * math.sqrt(R * h0)
-    return stretched_grid(r_max, scenario.numerics.radial_nodes - 1, min(fine, r_max))
-
-
 class DrainageSolver:
     """Adaptive implicit integrator of the stratified EHD drainage model (see module doc)."""
 
     def __init__(self, scenario, *, grid: RadialGrid | None = None,
-                 elastic_matrix: np.ndarray | None = None):
+                 elastic_matrix: np.ndarray | None = None, rtol: float | None = None):
+        """``grid``/``rtol`` override the scenario's numerics; without a ``grid`` the plan of
+        :func:`~drainage_model.solver.numerics_plan.plan_numerics` is used (``self.plan``):
+        the grid that meets ``numerics.accuracy`` (a pilot pair of cheap runs), or the classic
+        :func:`default_grid` of an explicit ``numerics.radial_nodes``."""
         limit_blas_threads()
         self.scenario = scenario
         g, ap, fl, nm = scenario.geometry, scenario.apparatus, scenario.fluid, scenario.numerics
-        self.grid = grid if grid is not None else default_grid(scenario)
+        self.plan = None
+        if grid is None:
+            self.plan = plan_numerics(scenario, DrainageSolver)
+            grid = self.plan.grid
+            if rtol is None:
+                rtol = self.plan.rtol
+        self.grid = grid
         r = self.grid.r
         n = r.size - 1  # pressure unknowns (p_N = 0)
         self.n = n
@@ -144,7 +139,7 @@ class DrainageSolver:
         self.lub = LubricationOperator(
             self.grid, Mobility(fl.viscosity, fl.shifted_plane, fl.slip_length, fl.slip_walls),
             g.sphere_radius)
-        self.rtol = nm.rtol
+        self.rtol = rtol if rtol is not None else rtol_for(scenario)
         self.atol = nm.atol
         self._rtol_p = max(self.rtol, RTOL_PRESSURE_MIN)
         self._p_per_velocity = 3.0 * fl.viscosity * g.sphere_radius / (self.h0 + self.hs)**2
@@ -332,10 +327,15 @@ class DrainageSolver:
         w = bt.dense_weights(t, t_new, h, order)
         return D[0] + w @ D[1:order + 1]
 
-    def _newton(self, t_new, y_pred, c, psi, scale, p_scale):
+    def _newton(self, t_new, y_pred, h_pred, c, psi, scale, p_scale):
+        """Simplified Newton on the BDF equation; returns ``(converged, iterations, y, d, h,
+        C d)`` with ``h`` the gap at ``y`` and ``C d`` the gap change of the correction ``d``:
+        the gap is linear in the pressure, so it is updated with the ``C dy`` each iteration
+        needs anyway instead of being recomputed (one dense product per iteration saved)."""
         d = np.zeros(self.n)
         y = y_pred.copy()
-        Cd = np.zeros(self.n)
+        h = h_pred.copy()
+        Cd = np.zeros(self.n + 1)
         Cpsi = self.C @ psi
         dy_norm_old = None
         converged = False
@@ -344,10 +344,10 @@ class DrainageSolver:
             # A trial point may leave the model (h + hs <= 0: NaN mobility) or meet a singular
             # iteration matrix near a closed film: both are a failed iteration, never an error.
             with np.errstate(all="ignore"):
-                f = self._rhs(t_new, y)
+                f = self._rhs(t_new, y, h)
                 if not np.all(np.isfinite(f)):
                     break
-                dy = _lu_solve(self._LU, c * f - Cpsi - Cd)
+                dy = _lu_solve(self._LU, c * f - Cpsi - Cd[:self.n])
                 if c != self._c_LU:
                     dy *= 2.0 / (1.0 + self._c_LU / c)
                 Cdy_full = self.C_full @ dy
@@ -361,16 +361,17 @@ class DrainageSolver:
                 break
             y += dy
             d += dy
-            Cd += Cdy_full[:self.n]
+            Cd += Cdy_full
+            h += Cdy_full
             if dy_norm == 0 or (rate is not None and rate / (1 - rate) * dy_norm
                                 < self.newton_tol):
                 converged = True
                 break
             dy_norm_old = dy_norm
         self.stats["newton_iterations"] += k + 1
-        if converged and np.min(self.gap(t_new, y)) + self.hs <= 0:
+        if converged and np.min(h) + self.hs <= 0:
             converged = False
-        return converged, k + 1, y, d
+        return converged, k + 1, y, d, h, Cd
 
     def _step(self, t_bound: float) -> None:
         """One accepted step towards ``t_bound`` (never beyond it)."""
@@ -410,8 +411,9 @@ class DrainageSolver:
                     self._LU = _lu_factor(self.C - c * self._J)
                     self._c_LU = c
                     self.stats["lu_decompositions"] += 1
-                converged, n_iter, y_new, d = self._newton(
-                    t_new, y_pred, c, psi, scale, self._p_scale(float(np.max(np.abs(y_pred)))))
+                converged, n_iter, y_new, d, h_new, Cd = self._newton(
+                    t_new, y_pred, h_pred, c, psi, scale,
+                    self._p_scale(float(np.max(np.abs(y_pred)))))
                 if not converged:
                     if self._jac_current or not self._fresh_jacobian(t_new, y_pred):
                         break
@@ -424,11 +426,11 @@ class DrainageSolver:
                 self.stats["rejected_steps"] += 1
                 continue
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
-            h_new = self.gap(t_new, y_new)
             scale = self._h_scale(h_new)
             p_max = float(np.max(np.abs(y_new)))
             p_scale = self._p_scale(p_max)
-            err_norm = self._error_norm(bt.ERROR_CONST[order] * d, scale, p_scale)
+            err_const = bt.ERROR_CONST[order]
+            err_norm = self._error_norm(err_const * d, scale, p_scale, err_const * Cd)
             if err_norm > 1:
                 factor = max(MIN_FACTOR, safety * err_norm ** (-1 / (order + 1)))
                 h_abs *= factor
@@ -597,11 +599,13 @@ class DrainageSolver:
         self.integrate(t)
 
     # ------------------------------------------------------------------ outputs
-    def outputs_at(self, t: float, p: np.ndarray, motor_position: float | None = None
-                   ) -> Outputs:
-        """Scalar outputs for the pressure ``p`` at time ``t``."""
+    def outputs_at(self, t: float, p: np.ndarray, motor_position: float | None = None,
+                   h: np.ndarray | None = None) -> Outputs:
+        """Scalar outputs for the pressure ``p`` at time ``t`` (``h``: its gap, if the caller
+        has it already)."""
         xm = self.motor_position(t) if motor_position is None else motor_position
-        h = self.gap(t, p, xm)
+        if h is None:
+            h = self.gap(t, p, xm)
         F = float(self.W @ p)
         i = int(np.argmin(h))
         w0 = float(self.K[0] @ p)

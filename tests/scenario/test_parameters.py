@@ -214,7 +214,7 @@ INVALID = [
      "[0, 120]"),
     (lambda: Protocol(profile_times="71.2"), "protocol.profile_times", "'71.2'",
      "increasing times in [0, 120] s"),
-    *[(lambda v=v: Numerics(rtol=v), "numerics.rtol", txt, "[1e-12, 0.1]")
+    *[(lambda v=v: Numerics(rtol=v), "numerics.rtol", txt, "[1e-12, 0.1] or none")
       for v, txt in [(0.0, "0.0"), (1e-13, "1e-13"), (0.5, "0.5"), (NAN, "nan")]],
     *[(lambda v=v: Numerics(atol=v), "numerics.atol", txt, "(0, inf)")
       for v, txt in [(0.0, "0.0 m"), (-1e-12, "-1e-12 m"), (NAN, "nan m")]],
@@ -282,7 +282,7 @@ def test_radial_node_limit_gives_the_memory_reason():
 
 def test_profile_time_errors_refer_to_end_time():
     with pytest.raises(ParameterError, match=r"protocol\.end_time"):
-        Protocol(end_time=50.0)  # default profile time 71.2 s is after the end
+        Protocol(end_time=50.0, profile_times=(71.2,))  # a profile time after the end
 
 
 def test_parameter_error_is_value_error_and_pickles():

@@ -171,8 +171,12 @@ def test_round_trip_toml_scenario_dict_scenario(path, tmp_path):
 
 # --------------------------------------------------------------------------- file format
 def test_empty_file_is_the_default_named_after_the_file(tmp_path):
+    """The Fig. 4b values, but no profile times: those are the built-in scenario's, and as a
+    default they would make any file with end_time < 71.2 s invalid (issue 13, item 7)."""
     s = load_scenario(write(tmp_path, "", "my_case.toml"))
-    assert s == dataclasses.replace(Scenario.default(), name="my_case")
+    d = Scenario.default()
+    assert s == dataclasses.replace(d, name="my_case",
+                                    protocol=dataclasses.replace(d.protocol, profile_times=()))
 
 
 def test_numbers_are_si_and_toml_inf_is_prescribed_motion(tmp_path):
@@ -338,7 +342,7 @@ def test_flat_names():
             ("apparatus", ["spring_constant", "initial_gap"]),
             ("protocol", ["drive_velocity", "motor_stop_time", "end_time", "output_interval",
                           "profile_times"]),
-            ("numerics", ["rtol", "atol", "radial_nodes", "outer_radius", "on_contact",
+            ("numerics", ["accuracy", "rtol", "atol", "radial_nodes", "outer_radius", "on_contact",
                           "max_steps"]),
         ]
         for key in keys
@@ -489,4 +493,59 @@ def test_csv_rejects_ragged_arrays(tmp_path, fake_result):
 def test_read_timeseries_needs_the_columns(tmp_path):
     path = write(tmp_path, "# x\ntime,gap\n0,1\n", "bad.csv")
     with pytest.raises(ValueError, match="missing columns"):
+        read_timeseries(path)
+
+
+def test_read_timeseries_from_a_spreadsheet_export(tmp_path, fake_result):
+    """Our timeseries.csv opened and saved by a spreadsheet: a UTF-8 BOM, quoted names, ';'
+    delimiter, CRLF, an added text column, blank lines and an empty row. The numbers and the
+    header's scenario survive exactly (before the csv-module reader: "could not convert
+    string to float" for the text column, a column name '\\ufefftime' for the BOM)."""
+    result = fake_result()
+    own = tmp_path / "timeseries.csv"
+    write_timeseries(result, own)
+    lines = own.read_text().splitlines()
+    comments = [ln for ln in lines if ln.startswith("#")]
+    header, *rows = [ln for ln in lines if not ln.startswith("#")]
+    out = comments + [";".join(f'"{n}"' for n in header.split(",")) + ';"note"', ""]
+    for k, row in enumerate(rows):
+        out.append(row.replace(",", ";") + f';"run {k}, ok"')
+        if k == 1:
+            out += ["", ";" * 8]
+    path = tmp_path / "export.csv"
+    path.write_bytes(("\ufeff" + "\r\n".join(out) + "\r\n").encode("utf-8"))
+    cols = read_timeseries(path)
+    assert tuple(cols) == TIMESERIES_COLUMNS  # the text column is left out
+    for name in TIMESERIES_COLUMNS:
+        np.testing.assert_array_equal(cols[name], getattr(result, name))
+    assert read_scenario_header(path) == result.scenario
+
+
+_P = "time,r,gap,pressure,deformation\n"
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (_P + "0,0,1,2,3\n0,1e-6,x,2,3\n", "bad.csv: line 3, column 'gap': cannot read 'x'"),
+    (_P + "0,0,1,2,3\n\n# note\n0,1e-6,1,,3\n", "bad.csv: line 5, column 'pressure': empty"),
+    (_P.replace(",", ";") + "0;0;1;2;3\n0;1e-6;1;2,5;3\n",
+     "line 3, column 'pressure': cannot read '2,5' as a number (a decimal comma?"),
+    (_P + "0,0,1,2,3\n0,1e-6,1,2,5,3\n",
+     "line 3 has 6 fields, the header (line 1) has 5 (decimal commas?"),
+    (_P + "0,0,1,2,3\n0,1e-6\n", "line 3 has 2 fields, the header (line 1) has 5"),
+    ("time,time,r,gap,pressure,deformation\n0,0,0,1,2,3\n", "column 'time' appears 2 times"),
+    ("# only a comment\n\n", "bad.csv: no header row"),
+])
+def test_csv_errors_name_file_line_and_column(tmp_path, text, fragment):
+    """Errors name the file, the line (1-based, as an editor shows it) and the column; a
+    decimal comma is an error, never a different number."""
+    path = write(tmp_path, text, "bad.csv")
+    with pytest.raises(ValueError) as info:
+        read_profiles(path)
+    assert fragment in str(info.value)
+
+
+def test_non_utf8_csv_names_file_and_line(tmp_path):
+    path = tmp_path / "latin1.csv"
+    path.write_bytes(b"time,gap\n0,1\n# \xb5m\n")
+    with pytest.raises(ValueError, match=r"latin1.csv: line 3: not UTF-8 text \(byte 0xb5\)"):
         read_timeseries(path)

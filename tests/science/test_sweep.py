@@ -91,7 +91,6 @@ def test_cases_only_keep_their_names_and_base_is_relative(tmp_path):
     ({"grid": {"coating.thickness": ["54 um", "-1 um"]}}, "case 1"),
     ({"cases": []}, "'cases' is empty"),
     ({"base": "missing.toml"}, "base scenario file not found"),
-    ({"fixed": {"protocol.end_time": "10 s"}}, "protocol.profile_times"),
 ])
 def test_bad_sweep_files_name_the_problem(tmp_path, data, message):
     with pytest.raises(ParameterError, match=message):
@@ -222,3 +221,128 @@ def test_dataset_pads_runs_of_different_length():
     assert list(ds["status"].values[:2]) == ["ok", "ok"] and ds["status"].values[2].startswith(
         "failed")
     assert res.n_failed == 1
+
+
+# ------------------------------------------------------------------------------ issue 13
+def test_default_base_fits_any_end_time_and_a_base_file_keeps_its_profiles(tmp_path):
+    """Before: a sweep without ``base`` that shortened the run was refused because of the
+    built-in scenario's profile time (protocol.profile_times[0] = 71.2 s ... <= 10 s)."""
+    spec = sweep_from_dict({"fixed": {"protocol.end_time": "10 s"}}, root=tmp_path)
+    p = spec.scenarios[0].protocol
+    assert (p.end_time, p.profile_times) == (10.0, ())
+    (tmp_path / "b.toml").write_text('[protocol]\nprofile_times = ["71.2 s"]\n')
+    with pytest.raises(ParameterError, match=r"protocol\.profile_times\[0\] = 71\.2 s"):
+        sweep_from_dict({"base": "b.toml", "fixed": {"protocol.end_time": "10 s"}},
+                        root=tmp_path)  # asked for by the user's base: still an error
+
+
+def _plausibility(data: dict, tmp_path: Path) -> list[str]:
+    import warnings
+
+    from drainage_model.scenario.errors import PlausibilityWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sweep_from_dict(data, root=tmp_path, source="s.toml")
+    return [str(w.message) for w in caught if issubclass(w.category, PlausibilityWarning)]
+
+
+def test_sweep_slips_warn_once_and_design_choices_do_not(tmp_path):
+    msgs = _plausibility({"grid": {"coating.thickness": [54, 60e-6],
+                                   "fluid.shifted_plane": ["0 nm", "35 nm"]}}, tmp_path)
+    assert len(msgs) == 1, msgs  # two scenarios have thickness 54: one warning
+    assert msgs[0].startswith("s.toml: coating.thickness = 54 is a bare number")
+    msgs = _plausibility({"cases": [{"name": "hs", "coating.model": "half_space",
+                                     "coating.thickness": "54 um"}]}, tmp_path)
+    assert msgs == ["s.toml: coating.thickness = '54 um' is ignored by coating.model = "
+                    "'half_space' (an elastic half-space has no thickness; the key is used "
+                    "only by 'layered'): remove it or change the model"]
+    # a thickness for every case, some of them half-spaces: a normal design, no warning
+    assert _plausibility({"fixed": {"coating.thickness": "30 um"},
+                          "cases": [{"name": "a"}, {"name": "b", "coating.model": "half_space"}]},
+                         tmp_path) == []
+    msgs = _plausibility({"grid": {"protocol.end_time": ["30 s", "120 s"]},
+                          "fixed": {"protocol.motor_stop_time": "50 s"}}, tmp_path)
+    assert len(msgs) == 1 and "protocol.motor_stop_time = 50.0 s is not before" in msgs[0]
+
+
+def test_case_notes_become_one_warning_per_case():
+    """A profile time after the contact that ended a case: noted by the worker, warned about
+    in the main process (before: dropped without a word)."""
+    import dataclasses as dc
+    import warnings
+
+    from drainage_model.scenario.errors import RunWarning
+    from drainage_model.science.sweep import SweepSpec, _issue_notes
+
+    s = Scenario.default()
+    rigid = dc.replace(s, coating=dc.replace(s.coating, model="rigid", thickness=None,
+                                             youngs_modulus=None, poisson_ratio=None),
+                       fluid=dc.replace(s.fluid, shifted_plane=0.0),
+                       apparatus=dc.replace(s.apparatus, spring_constant=math.inf),
+                       protocol=dc.replace(s.protocol, end_time=60.0, profile_times=(50.0,)),
+                       name="closing")
+    out = run_case(rigid)
+    assert out["summary"]["status"] == "ok"
+    assert out["notes"] == ["protocol.profile_times: no profile at 50 s: the run stopped at "
+                            "contact at t = 31.8387 s (numerics.on_contact = 'stop'); the "
+                            "profile output has no rows for them"]
+    spec = SweepSpec("n", s, [rigid], [{}], [])
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        _issue_notes(spec, [out])
+    assert [str(w.message) for w in caught if w.category is RunWarning] == [
+        "case 0 (closing): " + out["notes"][0]]
+
+
+def test_cli_interrupted_sweep_leaves_no_output_directory(tmp_path, capsys, monkeypatch):
+    import drainage_model.science.sweep as sweep_module
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep_module, "run_sweep", interrupted)
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(small_sweep_file(tmp_path)), "-o", str(out), "-q"]) == 130
+    assert capsys.readouterr().err == "drainage: interrupted\n"
+    assert not out.exists()
+
+
+def test_ctrl_c_during_a_sweep_prints_one_line(tmp_path):
+    """SIGINT to the whole process group (what Ctrl-C in a terminal does) while the workers
+    run: before, each worker printed a KeyboardInterrupt traceback and the nanny logged
+    errors before 'drainage: interrupted'. The workers now start with SIGINT blocked."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    p = tmp_path / "long.toml"
+    p.write_text(textwrap.dedent("""\
+        name = "long"
+        [fixed]
+        "numerics.radial_nodes" = 200
+        "protocol.output_interval" = "1 s"
+        [grid]
+        "coating.thickness" = ["30 um", "40 um", "54 um", "70 um", "90 um", "147 um"]
+        "fluid.shifted_plane" = ["0 nm", "10 nm", "20 nm", "35 nm", "50 nm", "70 nm"]
+        """))
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.Popen([sys.executable, "-m", "drainage_model.cli", "sweep", str(p), "-o",
+                             str(out), "-w", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        assert proc.stdout.readline().startswith("sweep 'long': 36 scenarios")
+        time.sleep(8.0)  # cluster started (a Ctrl-C during the start-up is deferred to its end)
+        assert proc.poll() is None, "the sweep ended before the interrupt: make it longer"
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130, stderr
+    assert stderr == "drainage: interrupted\n"
+    assert not out.exists()

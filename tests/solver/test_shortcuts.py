@@ -116,8 +116,10 @@ def scenario(*, model="rigid", E=1.05e6, hs=35e-9, k=165.3, end=120.0, stop=None
         apparatus=dc.replace(s.apparatus, spring_constant=k),
         protocol=dc.replace(s.protocol, end_time=end, motor_stop_time=stop,
                             profile_times=(20.0,)),
-        # time error of the full run ~1e-15 m << the O(dr^2) difference (~1e-11 m)
-        numerics=dc.replace(s.numerics, rtol=1e-10, atol=1e-16))
+        # time error of the full run ~1e-15 m << the O(dr^2) difference (~1e-11 m); the
+        # finite-volume model on the classic 200-node grid that rigid_shortcut_error_terms
+        # measures its bound on (explicit radial_nodes)
+        numerics=dc.replace(s.numerics, rtol=1e-10, atol=1e-16, radial_nodes=200))
 
 
 def common(a, b, name):

@@ -11,11 +11,11 @@ F_rigid is the rigid run on the same grid and outer radius, so that discretisati
 rigid force cancel in the ratio. The two thin-layer laws are asymptotics of the two-term
 thin-layer operator w = delta p/M - B delta^3 lap p (VERIFICATION.md §3.4), so those runs use that
 operator explicitly (the full X kernel differs from it by ~43 (delta/c)^2 at nu = 1/2; its thin
-limits are tested statically in tests/physics/test_elastic_matrix.py). Each coefficient is extrapolated
-to zero compliance from runs at compliance kappa and 2 kappa (c = 2 c(kappa) - c(2 kappa),
-removing the O(kappa^2) term, as in VERIFICATION.md §3.2). The outer radius is large
-(r_max = 120 sqrt(R h)), since O(kappa)
-corrections are sensitive to truncation (NUMERICS.md §2.3). Each constant is asserted within 1 %.
+limits are tested statically in tests/physics/test_elastic_matrix.py). Each coefficient is
+extrapolated to zero compliance from runs at compliance kappa and 2 kappa
+(c = 2 c(kappa) - c(2 kappa), removing the O(kappa^2) term, as in VERIFICATION.md §3.2). The
+outer radius is large (r_max = 120 sqrt(R h)), since O(kappa) corrections are sensitive to
+truncation (NUMERICS.md §2.3). Each constant is asserted within 1 %.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Hostile inputs through every door (issue 6): each gets a clear, one-line message that names
 the parameter. The catalogue is ``docs/hostile_inputs.md`` (door, input, expected answer,
-test); inputs already covered by tests/scenario/test_parameters.py, tests/scenario/test_scenario_io.py,
-tests/test_cli.py, tests/cosim/fmu/ and tests/cosim/ssp/ are listed there by test name, not repeated here.
+test); inputs already covered by tests/scenario/test_parameters.py,
+tests/scenario/test_scenario_io.py, tests/test_cli.py, tests/cosim/fmu/ and tests/cosim/ssp/ are
+listed there by test name, not repeated here.
 
 Doors: the Python API (dataclasses, :class:`DrainageSolver`), scenario files through the CLI
 (``drainage run``/``show``, in-process like tests/test_cli.py), the SoftContactDrainage FMU

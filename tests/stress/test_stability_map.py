@@ -28,6 +28,7 @@ from hypothesis import strategies as st
 
 from drainage_model.scenario.errors import ParameterError
 from drainage_model.scenario.parameters import Scenario
+from drainage_model.solver.numerics_plan import rtol_for
 from drainage_model.solver.simulation import simulate
 from drainage_model.solver.stepper import DrainageSolver, DrainageSolverError
 
@@ -146,8 +147,9 @@ def test_hold_after_retraction_without_a_drive_velocity_parameter():
     the run's peak pressure as its floor (found while checking the pressure term: with the
     pressure alone as scale this failed with "step size fell below the minimum" at t = 518 s)."""
     s = Scenario.default()
+    # the step sequence measured with rtol 1e-6 (the default when this was found)
     s = dc.replace(s, protocol=dc.replace(s.protocol, drive_velocity=0.0),
-                   numerics=dc.replace(s.numerics, radial_nodes=80))
+                   numerics=dc.replace(s.numerics, radial_nodes=80, rtol=1e-6))
     sol = DrainageSolver(s)
     sol.set_drive_velocity(62e-9)
     sol.advance_to(60.0)
@@ -331,8 +333,8 @@ def test_force_is_accurate_at_large_gaps():
     r, r_ref = simulate(s), simulate(ref)
     F, F_ref = r.hydrodynamic_force[1:], r_ref.hydrodynamic_force[1:]
     assert np.max(np.abs(r.central_gap - r_ref.central_gap)) < 1e-5 * 50e-6  # the gap is fine
-    # the force at every output within 100 rtol of itself
-    assert np.max(np.abs(F / F_ref - 1)) < 100 * s.numerics.rtol
+    # the force at every output within 100 rtol of itself (rtol: chosen from the accuracy)
+    assert np.max(np.abs(F / F_ref - 1)) < 100 * rtol_for(s)
 
 
 def test_repro_prescribed_motion_stiff_thin_layer_retraction_volume():

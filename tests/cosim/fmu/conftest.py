@@ -2,8 +2,10 @@
 :func:`drainage_model.cosim.fmu_build.build_fmus` (pythonfmu in a subprocess), and a factory of fmpy
 slaves that are freed after each test.
 
-The pytest process leaves through ``os._exit`` (``tests/conftest.py``) because every process
-that instantiated a pythonfmu FMU may abort at interpreter exit (PythonFMU issue #228).
+The FMUs' own exit guard (:func:`drainage_model.cosim.fmi_support.guard_pythonfmu_exit`) makes
+a process that instantiated them exit cleanly; ``test_fmus.py`` checks that in child processes
+(``test_*_exits_cleanly``). The pytest process itself still leaves through ``os._exit``
+(``tests/conftest.py``), for hosts without the guard.
 """
 
 from __future__ import annotations

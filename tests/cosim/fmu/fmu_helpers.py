@@ -137,14 +137,16 @@ class Slave:
         return self.fmu.getReal([self.vars[n].valueReference for n in names])
 
     def step_status(self, t: float, h: float) -> int:
-        """``fmi2DoStep`` status (0 = OK) without raising."""
-        from fmpy.fmi1 import FMICallException
+        """``fmi2DoStep`` status (0 = OK, 2 = discard, 4 = fatal) without raising."""
+        return call_status(self.fmu.doStep, t, h)
 
-        try:
-            self.fmu.doStep(t, h)
-            return 0
-        except FMICallException as exc:
-            return exc.status
+    def start_status(self, parameters: dict | None = None, inputs: dict | None = None) -> int:
+        """:meth:`start` returning the ``fmi2ExitInitializationMode`` status instead of
+        raising (a bad parameter gives 4, ``fmi2Fatal``)."""
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        self.set(**(parameters or {}), **(inputs or {}))
+        return call_status(self.fmu.exitInitializationMode)
 
     def errors(self) -> list[str]:
         return [m for s, m in self.messages if s >= 3]
@@ -156,6 +158,17 @@ class Slave:
             pass
         self.fmu.freeInstance()
         shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+
+def call_status(func, *args) -> int:
+    """FMI status of the fmpy call ``func(*args)`` (0 = OK) without raising."""
+    from fmpy.fmi1 import FMICallException
+
+    try:
+        func(*args)
+        return 0
+    except FMICallException as exc:
+        return exc.status
 
 
 def fit_order(steps, errors) -> float:

@@ -10,19 +10,24 @@ from __future__ import annotations
 import importlib.util
 import io
 import math
+import shutil
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from pythonfmu.enums import Fmi2Status
 
+from drainage_model.cosim import fmi_support
 from drainage_model.cosim.fmi_support import (
     STATE_FORMAT,
+    FmuFatalError,
     GuardedSlave,
     decode_state,
     drainage_parameters,
     drainage_scenario,
     encode_state,
+    guard_pythonfmu_exit,
 )
 from drainage_model.cosim.fmu_build import fmu_source_dir
 from drainage_model.scenario.errors import ParameterError
@@ -102,15 +107,117 @@ def test_drainage_scenario_conventions():
 
 
 # ------------------------------------------------------------------------------ slaves in-process
-def test_guarded_callbacks_never_raise():
+@pytest.fixture
+def no_donation(monkeypatch):
+    """In-process there is no pythonfmu error path to compensate: don't leak references."""
+    monkeypatch.setattr(fmi_support, "_donate_references", lambda objects: None)
+
+
+def test_guarded_callbacks_raise_only_to_report_fatal(no_donation, capsys):
+    """Getters and setters never raise (an error is logged and the instance fails); the next
+    do_step raises FmuFatalError, which pythonfmu turns into fmi2Fatal (the old contract
+    returned False = fmi2Discard here, which fmpy.simulate_fmu took for a normal end)."""
     m = _load_slave("DriveMotor")
     # unknown value reference, wrong type, output set: logged, no exception
     assert m.get_real([999]) == [math.nan] or math.isnan(m.get_real([999])[0])
     assert m.set_boolean([_vr(m, "velocity")], [True]) is False
     assert m.failure is not None
-    assert m.do_step(0.0, 1.0) is False
+    assert capsys.readouterr().err == ""  # reported when the master next asks for progress
+    with pytest.raises(FmuFatalError, match="doStep refused: the instance is in the error"):
+        m.do_step(0.0, 1.0)
+    err = capsys.readouterr().err
+    assert err.startswith("[ERROR] DriveMotor instance 'test': doStep refused: ")
+    assert err.count("\n") == 1
     errors = [msg for msg in m.log_queue if msg.status == Fmi2Status.error]
     assert errors
+
+
+def test_bad_parameter_raises_at_exit_initialization_mode(no_donation, capsys):
+    m = _load_slave("CantileverSpring")
+    m.set_real([_vr(m, "spring_constant")], [-3.0])
+    m.setup_experiment(0.0)
+    m.enter_initialization_mode()
+    with pytest.raises(FmuFatalError, match="spring_constant = -3.0 N/m is invalid"):
+        m.exit_initialization_mode()
+    err = capsys.readouterr().err
+    assert err.startswith("[ERROR] CantileverSpring instance 'test': "
+                          "fmi2ExitInitializationMode failed: ParameterError: "
+                          "spring_constant = -3.0 N/m is invalid")
+    assert "Traceback" not in err  # the traceback is logged, not printed
+    with pytest.raises(FmuFatalError):  # stays failed
+        m.do_step(0.0, 1.0)
+
+
+def test_refused_step_returns_false_and_prints(capsys):
+    m = _load_slave("DriveMotor")
+    assert m.do_step(0.0, 1.0) is False  # before initialisation: fmi2Discard, unchanged
+    assert "call fmi2ExitInitializationMode first" in capsys.readouterr().err
+    m.setup_experiment(0.0)
+    m.enter_initialization_mode()
+    assert m.exit_initialization_mode() is True
+    assert m.do_step(0.0, -1.0) is False
+    assert m.do_step(0.0, 1.0) is True
+
+
+def test_zero_means_none_is_explained_in_the_error():
+    values = {p["name"]: p["start"] for p in drainage_parameters()}
+    values["numerics.radial_nodes"] = 10
+    with pytest.raises(ParameterError) as info:
+        drainage_scenario(values, 62e-9)
+    assert str(info.value) == (
+        "numerics.radial_nodes = 10 is invalid: must be >= 20 (valid range integers "
+        "[20, 4000] or 0); 0 means chosen from numerics.accuracy")
+    assert info.value.name == "numerics.radial_nodes" and info.value.value == 10
+    values["numerics.radial_nodes"] = 0  # 0 = chosen from numerics.accuracy: valid
+    assert drainage_scenario(values, 62e-9).numerics.radial_nodes is None
+
+
+# ------------------------------------------------------------------------------ exit guard
+def test_exit_guard_never_loads_a_library(tmp_path):
+    """A pythonfmu library that is not loaded in this process is not found (RTLD_NOLOAD), so
+    nothing is loaded or registered; odd resources values are refused without raising."""
+    import pythonfmu
+
+    binaries = tmp_path / "binaries" / "linux64"
+    binaries.mkdir(parents=True)
+    (tmp_path / "resources").mkdir()
+    native = Path(pythonfmu.__file__).parent / "resources/binaries/linux64/libpythonfmu-export.so"
+    shutil.copy(native, binaries / "Model.so")
+    before = dict(fmi_support._EXIT_GUARDED)
+    assert guard_pythonfmu_exit(str(tmp_path / "resources"), "Model") is False
+    assert guard_pythonfmu_exit((tmp_path / "resources").as_uri(), "Model") is False
+    maps = Path("/proc/self/maps")
+    if maps.exists():
+        assert str(binaries) not in maps.read_text()
+    for resources in (None, "", "file:///no/such%20dir/resources", str(tmp_path), 123):
+        assert guard_pythonfmu_exit(resources, "Model") is False
+    assert fmi_support._EXIT_GUARDED == before
+
+
+def test_exit_guard_is_a_no_op_off_linux(monkeypatch, tmp_path):
+    monkeypatch.setattr(sys, "platform", "win32")
+    assert guard_pythonfmu_exit(str(tmp_path / "resources"), "Model") is False
+
+
+def test_exit_hook_only_in_the_main_thread():
+    """The hook calls finalizePythonInterpreter only in the thread whose id is the process id
+    (a Python host's main thread), never from another thread, and never raises."""
+    import threading
+
+    calls = []
+    fmi_support._release_pythonfmu_state("x.so", lambda: calls.append("main"))
+    thread = threading.Thread(target=fmi_support._release_pythonfmu_state,
+                              args=("y.so", lambda: calls.append("thread")))
+    thread.start()
+    thread.join()
+
+    def boom():
+        raise OSError("gone")
+
+    fmi_support._release_pythonfmu_state("z.so", boom)
+    assert calls == ["main"]
+    assert fmi_support._EXIT_RELEASED[-1:] == ["x.so"]
+    fmi_support._EXIT_RELEASED.remove("x.so")
 
 
 def test_log_escapes_percent():

@@ -15,6 +15,9 @@ from __future__ import annotations
 
 import io
 import math
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -98,11 +101,12 @@ def test_drainage_parameters_are_the_scenario_keys(fmus):
              "coating.youngs_modulus": 1.05e6, "coating.poisson_ratio": 0.5,
              "fluid.viscosity": 0.2, "fluid.shifted_plane": 35e-9,
              "apparatus.spring_constant": 165.3, "apparatus.initial_gap": 1974e-9,
-             "numerics.rtol": 1e-6, "numerics.atol": 1e-12}
+             "numerics.accuracy": 1e-10, "numerics.atol": 1e-12,
+             "numerics.rtol": 0.0, "numerics.radial_nodes": 0}  # 0: chosen from the accuracy
     for key, value in fig4b.items():
         assert float(params[key].start) == value, key
     assert params["coating.model"].start == "layered"
-    assert int(params["numerics.radial_nodes"].start) == 200
+    assert int(params["numerics.radial_nodes"].start) == 0  # automatic
     assert params["numerics.radial_nodes"].type == "Integer"
     assert float(params["coating.poisson_ratio"].max) == 0.5
     variables = {v.name: v for v in md.modelVariables}
@@ -347,7 +351,9 @@ def test_foreign_state_is_refused(slave, blob):
     assert errors and "fmi2SetFMUstate failed" in errors[0]
     if isinstance(blob, bytes) and blob.startswith(b"PK"):
         assert "pickle" in errors[0].lower() or "DriveMotor" in errors[0]
-    assert s.step_status(0.0, 0.5) == 2  # fmi2Discard: refused, no crash
+    # the refused state leaves the instance failed: fmi2Fatal at the next step (was 2, see
+    # "errors" below), no crash
+    assert s.step_status(0.0, 0.5) == 4
 
 
 def test_two_drainage_instances_are_independent(slave):
@@ -369,22 +375,79 @@ def test_two_drainage_instances_are_independent(slave):
 
 
 # --------------------------------------------------------------------------------- errors
-def test_bad_parameter_is_named_in_the_log(slave, fmus):
-    s = slave("SoftContactDrainage").start({"coating.thickness": -5e-5})
+# The error contract (drainage_model/cosim/fmi_support.py): pythonfmu 0.7.0 cannot return
+# fmi2Error, and its fmi2Discard from doStep also sets fmi2Terminated, which fmpy.simulate_fmu
+# took for a normal end (a duplicate t = 0 row of NaN, no exception: issue 13, item 2). Errors
+# of the instance are therefore fmi2Fatal (status 4, was 2) from fmi2ExitInitializationMode or
+# the next fmi2DoStep, announced on stderr; only invalid doStep calls that leave the instance
+# usable are still refused with fmi2Discard (status 2).
+FATAL, DISCARD = 4, 2
+
+
+def test_bad_parameter_is_fatal_and_named_in_the_log(slave):
+    s = slave("SoftContactDrainage")
+    assert s.start_status({"coating.thickness": -5e-5}) == FATAL
     errors = s.errors()
     assert errors, s.messages
     assert "coating.thickness = -5e-05 m is invalid: must be > 0 m" in errors[0]
-    assert math.isnan(s.get("central_gap"))
-    assert s.step_status(0.0, 0.5) == 2
-    assert "coating.thickness" in s.errors()[-1]
-    # through simulate_fmu: the run ends at t = 0 (pythonfmu reports fmi2Discard, then
-    # "terminated") and the log names the parameter
-    result, messages = _simulate(fmus["SoftContactDrainage"], stop_time=10.0,
-                                 output_interval=0.5,
-                                 start_values={"numerics.radial_nodes": 5})
-    assert result["time"][-1] == 0.0
-    text = [m for st, m in messages if st >= 3]
-    assert text and "numerics.radial_nodes = 5 is invalid: must be >= 20" in text[0]
+    assert math.isnan(s.get("central_gap"))  # calling on after fmi2Fatal is memory-safe
+    n = len(s.errors())
+    assert s.step_status(0.0, 0.5) == FATAL
+    # ours, then pythonfmu's own "Fatal py exception encountered: [doStep] ..."
+    assert "error state after: fmi2ExitInitializationMode failed: ParameterError: " \
+           "coating.thickness" in s.errors()[n]
+
+
+# A child process: simulate_fmu as a user runs it (no debug logging, no logger), with the
+# exception uncaught, so that stderr, the exit code and the exit path are the user's.
+_SIMULATE_SCRIPT = """
+import math, sys, fmpy
+start = {sys.argv[2]: float(sys.argv[3]) if "." in sys.argv[3] else int(sys.argv[3])}
+result = fmpy.simulate_fmu(sys.argv[1], stop_time=10.0, output_interval=1.0,
+                           start_values=start)
+rows = [tuple(row) for row in result.tolist()]
+finite = all(math.isfinite(x) for row in rows for x in row if isinstance(x, float))
+increasing = all(b[0] > a[0] for a, b in zip(rows, rows[1:]))
+print("RESULT", len(rows), f"finite={finite}", f"increasing={increasing}")
+"""
+
+
+def _run_script(tmp_path, source: str, *args) -> subprocess.CompletedProcess:
+    script = tmp_path / "script.py"
+    script.write_text(textwrap.dedent(source))
+    return subprocess.run([sys.executable, str(script), *map(str, args)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+
+
+@pytest.mark.parametrize("name,value,expected", [
+    ("coating.thickness", "-1.0",
+     "coating.thickness = -1.0 m is invalid: must be > 0 m (valid range (0, inf))"),
+    ("numerics.radial_nodes", "10",
+     "numerics.radial_nodes = 10 is invalid: must be >= 20 (valid range integers [20, 4000] "
+     "or 0); 0 means chosen from numerics.accuracy"),
+])
+def test_simulate_fmu_with_bad_start_value_raises(fmus, tmp_path, name, value, expected):
+    """Issue 13, item 2: simulate_fmu returned [(0, nan), (0, nan)] silently; now it raises,
+    the reason is on stderr by default, there are no rows at all, and the process exits
+    normally (status 1 of the uncaught exception, not an abort)."""
+    proc = _run_script(tmp_path, _SIMULATE_SCRIPT, fmus["SoftContactDrainage"], name, value)
+    assert proc.returncode == 1, (proc.returncode, proc.stderr)
+    assert "RESULT" not in proc.stdout
+    assert (f"[ERROR] SoftContactDrainage instance 'SoftContactDrainage': "
+            f"fmi2ExitInitializationMode failed: ParameterError: {expected}\n") in proc.stderr
+    assert ("FMICallException: fmi2ExitInitializationMode failed with status 4 (fatal)"
+            in proc.stderr)
+
+
+def test_simulate_fmu_good_run_exits_cleanly(fmus, tmp_path):
+    """The same script with a valid value: finite rows at t = 0..10 s, nothing on stderr, exit
+    code 0 (the FMU was extracted, freed and deleted by fmpy before the exit guard ran)."""
+    proc = _run_script(tmp_path, _EXIT_REPORTER + _SIMULATE_SCRIPT,
+                       fmus["SoftContactDrainage"], "numerics.radial_nodes", "80")
+    assert proc.returncode == 0, (proc.returncode, proc.stderr)
+    assert proc.stderr == ""
+    assert "RESULT 11 finite=True increasing=True" in proc.stdout.splitlines()
+    assert "exit guard: registered 1, released 1" in proc.stdout
 
 
 @pytest.mark.parametrize("name,params,expected", [
@@ -393,52 +456,56 @@ def test_bad_parameter_is_named_in_the_log(slave, fmus):
     ("SoftContactDrainage", {"coating.model": "gel"}, "coating.model = 'gel' is invalid"),
 ])
 def test_bad_parameter_other(slave, name, params, expected):
-    s = slave(name).start(params)
+    s = slave(name)
+    assert s.start_status(params) == FATAL
     assert s.errors() and expected in s.errors()[0]
-    assert s.step_status(0.0, 0.5) == 2
+    assert s.step_status(0.0, 0.5) == FATAL
 
 
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
-def test_non_finite_input_gives_error_status(slave, value):
+def test_non_finite_input_is_fatal_at_the_next_step(slave, value):
     s = slave("SoftContactDrainage").start(COARSE)
     assert s.step_status(0.0, 0.5) == 0
     s.set(drive_velocity=value)
     assert s.errors() and "drive_velocity" in s.errors()[0]
-    assert s.step_status(0.5, 0.5) == 2
+    assert s.step_status(0.5, 0.5) == FATAL
+    assert s.step_status(0.5, 0.5) == FATAL  # stays failed; a second fatal is memory-safe
 
 
-def test_rollback_clears_an_error_after_initialisation(slave):
-    """FMI 2.0 rollback: after an error status a master restores a saved state and retries."""
+def test_rollback_before_the_next_step_clears_an_input_error(slave):
+    """A failure recorded after initialisation (here a NaN input) is cleared by restoring a
+    saved state before the next doStep. (Rollback after a failed doStep is gone with the
+    fmi2Fatal contract: FMI 2.0 allows only fmi2FreeInstance after it.)"""
     s = slave("SoftContactDrainage").start(COARSE)
     s.fmu.doStep(0.0, 0.5)
     state = s.fmu.getFMUstate()
     s.fmu.doStep(0.5, 0.5)
     expected = s.reals(DRAINAGE_OUTPUTS)
     s.set(drive_velocity=math.nan)
-    assert s.step_status(1.0, 0.5) == 2
+    assert s.errors() and "drive_velocity" in s.errors()[0]
     s.fmu.setFMUstate(state)
     assert s.step_status(0.5, 0.5) == 0
     assert s.reals(DRAINAGE_OUTPUTS) == expected
 
 
 @pytest.mark.parametrize("h", [0.0, -0.5, math.nan])
-def test_non_positive_step_gives_error_status(slave, h):
+def test_non_positive_step_is_refused(slave, h):
     s = slave("SoftContactDrainage").start(COARSE)
-    assert s.step_status(0.0, h) == 2
+    assert s.step_status(0.0, h) == DISCARD
     assert "doStep refused" in s.errors()[-1]
     assert s.step_status(0.0, 0.5) == 0  # refused call left the instance usable
 
 
-def test_do_step_before_initialisation_gives_error_status(slave):
+def test_do_step_before_initialisation_is_refused(slave):
     s = slave("SoftContactDrainage")
-    assert s.step_status(0.0, 0.5) == 2
+    assert s.step_status(0.0, 0.5) == DISCARD
     assert "fmi2ExitInitializationMode first" in s.errors()[-1]
 
 
-def test_wrong_communication_point_gives_error_status(slave):
+def test_wrong_communication_point_is_refused(slave):
     s = slave("DriveMotor").start()
     assert s.step_status(0.0, 0.5) == 0
-    assert s.step_status(7.0, 0.5) == 2
+    assert s.step_status(7.0, 0.5) == DISCARD
     assert "does not match the instance time" in s.errors()[-1]
 
 
@@ -448,13 +515,123 @@ def test_fixed_parameter_cannot_change_after_initialisation(slave):
     assert not s.errors()
     s.set(**{"numerics.radial_nodes": 100})
     assert s.errors() and "'numerics.radial_nodes' has variability 'fixed'" in s.errors()[0]
-    assert s.step_status(0.0, 0.5) == 2
+    assert s.step_status(0.0, 0.5) == FATAL
 
 
 def test_output_cannot_be_set(slave):
     s = slave("CantileverSpring").start()
     s.set(deflection=1.0)
     assert s.errors() and "is an output" in s.errors()[0]
+
+
+# ------------------------------------------------------------------------- process exit
+# Issue 13, item 3: processes that loaded the FMUs aborted at exit now and then ("corrupted
+# double-linked list", 134) because pythonfmu 0.7.0 frees a global shared_ptr twice; the FMUs
+# register an atexit hook that releases it once (fmi_support.guard_pythonfmu_exit). The abort
+# hit ~1 run in 200, so a handful of runs cannot show it: they check that the plain scripts
+# exit 0 with all their output, and the reporter checks that the hook was registered for, and
+# called once on, every loaded library.
+
+#: Registered before any FMU is loaded, so it runs after the FMUs' own atexit hooks (LIFO).
+_EXIT_REPORTER = """
+import atexit, sys
+
+def _report():
+    m = sys.modules.get("drainage_model.cosim.fmi_support")
+    guarded = len(m._EXIT_GUARDED) if m else 0
+    released = len(m._EXIT_RELEASED) if m else 0
+    print(f"exit guard: registered {guarded}, released {released}", flush=True)
+
+atexit.register(_report)
+"""
+
+_JACOBI_SCRIPT = """
+import shutil, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+slaves, vrs = {}, {}
+for path in sys.argv[1:]:
+    md = read_model_description(path)
+    name = md.coSimulation.modelIdentifier
+    d = extract(path)
+    vrs[name] = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=name, instanceName=name)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    slaves[name] = (s, d)
+m, c, p = (slaves[n][0] for n in ("DriveMotor", "CantileverSpring", "SoftContactDrainage"))
+M, C, P = (vrs[n] for n in ("DriveMotor", "CantileverSpring", "SoftContactDrainage"))
+t, h = 0.0, 0.5
+for k in range(20):
+    v = m.getReal([M["drive_velocity"]])[0]
+    stop = m.getBoolean([M["motor_stop"]])[0]
+    defl = c.getReal([C["deflection"]])[0]
+    p.setReal([P["drive_velocity"]], [v])
+    p.setBoolean([P["motor_stop"]], [stop])
+    f = p.getReal([P["hydrodynamic_force"]])[0]
+    c.setReal([C["hydrodynamic_force"]], [f])
+    m.setBoolean([M["stop_request"]], [c.getBoolean([C["stop_request"]])[0]])
+    for s in (m, c, p):
+        s.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+    t += h
+print("OK", t, v, defl, flush=True)
+for s, d in slaves.values():
+    s.terminate()
+    s.freeInstance()
+    shutil.rmtree(d, ignore_errors=True)
+"""
+
+JACOBI_RUNS = 5  # CI time; 200 runs were measured by hand (README, "Using the FMUs ...")
+
+
+def test_jacobi_script_exits_cleanly(fmus, tmp_path):
+    """Three FMU2Slave instances, 20 Jacobi steps, terminate + freeInstance, normal exit (no
+    os._exit): exit code 0 and every line printed, run JACOBI_RUNS times."""
+    paths = [fmus[n] for n in FMU_NAMES]
+    for run in range(JACOBI_RUNS):
+        proc = _run_script(tmp_path, _EXIT_REPORTER + _JACOBI_SCRIPT, *paths)
+        assert proc.returncode == 0, (run, proc.returncode, proc.stderr[-2000:])
+        lines = proc.stdout.splitlines()
+        assert len(lines) == 2 and lines[0].startswith("OK 10.0 "), proc.stdout
+        assert lines[1] == "exit guard: registered 3, released 3", proc.stdout
+        assert proc.stderr == ""
+
+
+_FATAL_SCRIPT = """
+import shutil, sys
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+
+md = read_model_description(sys.argv[1])
+d = extract(sys.argv[1])
+vr = {v.name: v.valueReference for v in md.modelVariables}
+s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="SoftContactDrainage",
+              instanceName="bad")
+s.instantiate()
+s.setupExperiment(startTime=0.0)
+s.enterInitializationMode()
+s.setReal([vr["coating.thickness"]], [-1.0])
+try:
+    s.exitInitializationMode()
+except FMICallException as exc:
+    print("status", exc.status, flush=True)
+s.terminate()
+s.freeInstance()
+shutil.rmtree(d, ignore_errors=True)
+"""
+
+
+def test_exit_guard_after_a_fatal_error(fmus, tmp_path):
+    """A bad parameter (fmi2Fatal), then terminate and freeInstance: exit code 0, and the
+    guard still ran (pythonfmu's error path must not have freed what later calls use)."""
+    proc = _run_script(tmp_path, _EXIT_REPORTER + _FATAL_SCRIPT, fmus["SoftContactDrainage"])
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert proc.stdout.splitlines() == ["status 4", "exit guard: registered 1, released 1"]
+    assert "coating.thickness = -1.0 m is invalid" in proc.stderr
 
 
 # ------------------------------------------------------------------------ motor and spring

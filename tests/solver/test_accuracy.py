@@ -1,0 +1,161 @@
+"""Accuracy on request (issue 12): every run estimates its own error and meets the target.
+
+The estimate (Richardson against the nested companion grid + the time-tolerance bound, see
+drainage_model/solver/error_estimate.py) is checked against the *measured* error: the
+difference to a reference that is itself Richardson-extrapolated from runs on the same grid
+map with 2x and 4x the panels at rtol 1e-10 (its own error is ~1/16 of the run's). Honesty, as
+the issue states it: measured <= 1.5 x estimate, and estimate <= 10 x measured where the
+measured error exceeds 1e-3 nm.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+
+from drainage_model.physics.radial_grid import zone_grid
+from drainage_model.scenario.parameters import Scenario
+from drainage_model.solver.error_estimate import ZONE_DEPTH
+from drainage_model.solver.numerics_plan import (
+    ZONE_FRACTION,
+    plan_numerics,
+    refined_plan,
+    rtol_for,
+)
+from drainage_model.solver.protocol_run import run_protocol
+from drainage_model.solver.simulation import simulate
+from drainage_model.solver.stepper import DrainageSolver
+
+# Fig. 4b to 90 s: the rim has formed (dimple from ~72 s, wimple from ~82 s)
+BASE = Scenario.default()
+CASE = dc.replace(BASE, protocol=dc.replace(BASE.protocol, end_time=90.0, output_interval=1.0,
+                                            profile_times=(85.0,)))
+
+
+def with_accuracy(s: Scenario, accuracy: float) -> Scenario:
+    return dc.replace(s, numerics=dc.replace(s.numerics, accuracy=accuracy))
+
+
+def _gaps(s, grid, rtol):
+    sol = DrainageSolver(s, grid=grid, rtol=rtol)
+    res = run_protocol(s, sol, wall0=0.0, setup_time=0.0, keep_gaps=True)
+    return res.extra["gap_times"], res.extra["gaps"], res
+
+
+@pytest.fixture(scope="module")
+def runs():
+    """Runs at two accuracies and the reference on their grid map."""
+    out = {}
+    for acc in (0.4e-9, 0.15e-9):
+        s = with_accuracy(CASE, acc)
+        out[acc] = (s, simulate(s))
+    s = with_accuracy(CASE, 0.15e-9)
+    plan = plan_numerics(s, DrainageSolver)
+    out["plan"] = plan
+    return out
+
+
+def measured_errors(s, res, r_max, zone_radius):
+    """Max errors of ``res`` (central gap, minimum gap, contact-zone profile) against the
+    reference on 2x and 4x the run's panels (same zone-grid map)."""
+    n = res.stats["radial_nodes"] - 1
+    g2 = zone_grid(r_max, 2 * n, zone_radius, ZONE_FRACTION)
+    g4 = zone_grid(r_max, 4 * n, zone_radius, ZONE_FRACTION)
+    t2, H2, _ = _gaps(s, g2, 1e-10)
+    t4, H4, _ = _gaps(s, g4, 1e-10)
+    assert np.array_equal(t2, t4)
+    ref = H4[:, ::2] + (H4[:, ::2] - H2) / 3.0  # on the 2n grid
+    ref = ref[:, ::2]  # on the run's own nodes
+    return ref, t2
+
+
+def check_honest(measured: float, estimate: float, what: str):
+    assert measured <= 1.5 * estimate, f"{what}: measured {measured:.3e} > 1.5 x {estimate:.3e}"
+    if measured > 1e-12:
+        assert estimate <= 10 * measured, f"{what}: estimate {estimate:.3e} > 10 x {measured:.3e}"
+
+
+@pytest.mark.parametrize("acc", [0.4e-9, 0.15e-9])
+def test_estimate_is_honest_and_the_accuracy_is_met(runs, acc):
+    s, res = runs[acc]
+    est = res.error_estimate
+    assert est is not None and est.method == "richardson"
+    assert est.met and est.profile <= acc
+    # the reference needs the run's own grid map: rebuild it from the plan
+    plan = plan_numerics(s, DrainageSolver)
+    assert plan.grid.n_nodes == res.stats["radial_nodes"] or res.stats["accuracy_refinements"]
+    ref, t_ref = measured_errors(s, res, s.outer_radius, plan.zone_radius)
+    # the run's nodal gaps at the same times
+    _, H, _ = _gaps(s, zone_grid(s.outer_radius, res.stats["radial_nodes"] - 1,
+                                 plan.zone_radius, ZONE_FRACTION), res.stats["rtol"])
+    zone = ref <= ref.min(axis=1, keepdims=True) + ZONE_DEPTH
+    err = np.abs(H - ref)
+    measured_profile = float(np.max(np.where(zone, err, 0.0)))
+    measured_central = float(np.max(err[:, 0]))
+    measured_min = float(np.max(np.abs(H.min(axis=1) - ref.min(axis=1))))
+    assert measured_profile <= acc  # the target is met in fact, not only by the estimate
+    check_honest(measured_profile, est.profile, "profile")
+    check_honest(measured_central, est.central_gap, "central gap")
+    check_honest(measured_min, est.minimum_gap, "minimum gap")
+
+
+def test_tighter_accuracy_gives_smaller_error_and_more_nodes(runs):
+    (_, loose), (_, tight) = runs[0.4e-9], runs[0.15e-9]
+    assert tight.stats["radial_nodes"] > loose.stats["radial_nodes"]
+    assert tight.stats["rtol"] < loose.stats["rtol"]
+    assert tight.error_estimate.profile < loose.error_estimate.profile
+
+
+def test_plan_is_deterministic_and_nested(runs):
+    plan = runs["plan"]
+    again = plan_numerics(with_accuracy(CASE, 0.15e-9), DrainageSolver)
+    assert np.array_equal(plan.grid.r, again.grid.r) and plan.rtol == again.rtol
+    assert np.array_equal(plan.companion.r, plan.grid.r[::2])
+    finer = refined_plan(plan, space_error=4 * plan.predicted_space_error, accuracy=0.15e-9)
+    assert finer.grid.n_nodes - 1 == 2 * (plan.grid.n_nodes - 1)
+    assert finer.companion is plan.grid  # the run just made is the new companion
+    assert np.array_equal(finer.grid.r[::2], plan.grid.r)
+
+
+def test_rtol_balances_the_time_share():
+    s = with_accuracy(CASE, 1e-10)
+    h_thick = s.apparatus.initial_gap + s.fluid.shifted_plane + ZONE_DEPTH
+    # 2 (rtol h + atol) = (1 - 0.75) accuracy at the thickest film of the zone
+    assert 2 * (rtol_for(s) * h_thick + s.numerics.atol) == pytest.approx(0.25e-10, rel=1e-12)
+    explicit = dc.replace(s, numerics=dc.replace(s.numerics, rtol=3e-7))
+    assert rtol_for(explicit) == 3e-7
+
+
+def test_explicit_numerics_keep_the_classic_grid_and_still_report_an_estimate():
+    s = dc.replace(CASE, numerics=dc.replace(CASE.numerics, radial_nodes=81, rtol=1e-5),
+                   protocol=dc.replace(CASE.protocol, end_time=40.0, profile_times=()))
+    res = simulate(s)
+    assert res.stats["radial_nodes"] == 81 and res.stats["grid_origin"] == "explicit"
+    assert res.stats["companion_nodes"] == 41 and res.stats["accuracy_refinements"] == 0
+    est = res.error_estimate
+    assert est is not None and est.profile > 0 and np.isfinite(est.force)
+
+
+def test_the_estimate_does_not_change_the_result():
+    # explicit numerics: never refined, so the companion must leave the run as it is
+    s = dc.replace(CASE, protocol=dc.replace(CASE.protocol, end_time=40.0, profile_times=()),
+                   numerics=dc.replace(CASE.numerics, radial_nodes=81))
+    with_est, without = simulate(s), simulate(s, error_estimate=False)
+    assert without.error_estimate is None
+    assert np.array_equal(with_est.central_gap, without.central_gap)
+    assert np.array_equal(with_est.hydrodynamic_force, without.hydrodynamic_force)
+
+
+def test_rigid_wall_runs_the_exact_ode_under_an_accuracy_target():
+    s = dc.replace(CASE, coating=dc.replace(CASE.coating, model="rigid", thickness=None,
+                                            youngs_modulus=None, poisson_ratio=None))
+    res = simulate(s)
+    assert res.stats["method"] == "rigid_scalar"
+    assert res.error_estimate.method == "exact_rigid_ode" and res.error_estimate.met
+    forced = simulate(s, shortcuts=False)  # the finite-volume model, with its estimate
+    assert forced.error_estimate.method == "richardson"
+    # the exact ODE is the reference of the finite-volume run: its estimate is honest
+    measured = float(np.max(np.abs(forced.central_gap - res.central_gap)))
+    check_honest(measured, forced.error_estimate.central_gap, "rigid central gap")
