@@ -1,69 +1,95 @@
-"""Speed of the solver alone on the default scenario (the paper's Fig. 4b), with its error.
+"""Speed of the solver on the default scenario (the paper's Fig. 4b), with its error.
 
-Run:  python benchmarks/bench_solver_speed.py [--repeat 5]
+Run:  python benchmarks/bench_solver_speed.py [--repeat 7]
 
-Reports the wall time of ``simulate(Scenario.default())`` at rtol = 1e-6 (BLAS on one thread;
-elastic matrix build included and reported apart) and its maximum central-gap and force errors
-over the run against a converged run of our own solver (800 nodes, rtol = 1e-10, Richardson-
-extrapolated from 400/800 nodes in space). Machine noise: the minimum of several repeats.
+Side by side in one process (BLAS on one thread; the machine may be shared: minimum and median
+of interleaved repeats), warm (elastic matrices cached) and cold (caches off):
+
+* ``default``: ``simulate(Scenario.default())`` -- accuracy-driven numerics (0.1 nm: pilot pair,
+  zone grid, companion run and error estimate all included);
+* ``classic``: the former default, 200-node sinh grid at rtol 1e-6, one run, no estimate.
+
+Errors: the largest central-gap and contact-zone profile errors (h <= min h + 500 nm at every
+output time) and the force error, against a converged run of our own (zone grid, 800/1600
+panels, rtol 1e-10, Richardson-extrapolated; interpolated onto each run's nodes).
 """
 
 from __future__ import annotations
 
-import argparse
-import dataclasses as dc
-import platform
-import time
+import os
 
-import numpy as np
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from drainage_model.scenario.parameters import Scenario
-from drainage_model.solver.simulation import simulate
+import argparse  # noqa: E402
+import dataclasses as dc  # noqa: E402
+import platform  # noqa: E402
+import statistics  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import scipy.linalg  # noqa: E402,F401  (load scipy's BLAS before limiting it)
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+threadpool_limits(limits=1, user_api="blas")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from accuracy import cold, measured, reference  # noqa: E402
+
+from drainage_model.scenario.parameters import Scenario  # noqa: E402
+from drainage_model.solver.numerics_plan import plan_numerics  # noqa: E402
+from drainage_model.solver.simulation import simulate  # noqa: E402
+from drainage_model.solver.stepper import DrainageSolver  # noqa: E402
 
 
-def with_numerics(s: Scenario, **kw) -> Scenario:
-    return dc.replace(s, numerics=dc.replace(s.numerics, **kw))
-
-
-def converged_reference(s: Scenario):
-    """Richardson extrapolation (order 2 in space) of 400/800-node runs at rtol 1e-10."""
-    runs = {n: simulate(with_numerics(s, radial_nodes=n, rtol=1e-10, atol=1e-16))
-            for n in (401, 801)}
-    a, b = runs[401], runs[801]
-    h = b.central_gap + (b.central_gap - a.central_gap) / 3.0
-    f = b.hydrodynamic_force + (b.hydrodynamic_force - a.hydrodynamic_force) / 3.0
-    est = np.max(np.abs(b.central_gap - a.central_gap)) / 3.0
-    return b.time, h, f, est
+def force_error(res, ref_res) -> float:
+    t, i, j = np.intersect1d(res.time, ref_res.time, return_indices=True)
+    f = ref_res.hydrodynamic_force
+    return float(np.max(np.abs(res.hydrodynamic_force[i] - f[j])) / np.max(np.abs(f)))
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__)
-    ap.add_argument("--repeat", type=int, default=5)
-    ap.add_argument("--rtol", type=float, default=1e-6)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=7)
     args = ap.parse_args(argv)
-    s = with_numerics(Scenario.default(), rtol=args.rtol)
-    walls, setups = [], []
-    res = None
+    s = Scenario.default()
+    classic = dc.replace(s, numerics=dc.replace(s.numerics, radial_nodes=200, rtol=1e-6))
+    runs = {"default": lambda: simulate(s, keep_gaps=True),
+            "classic": lambda: simulate(classic, error_estimate=False, keep_gaps=True)}
+    colds = {"default": cold(s), "classic": None}
+    t0 = time.perf_counter()
+    simulate(classic, error_estimate=False)
+    colds["classic"] = time.perf_counter() - t0  # its 200-node matrix was not cached yet
+    walls = {k: [] for k in runs}
+    results = {}
     for _ in range(args.repeat):
-        t0 = time.perf_counter()
-        res = simulate(s)
-        walls.append(time.perf_counter() - t0)
-        setups.append(res.stats["setup_time"])
-    t_ref, h_ref, f_ref, est = converged_reference(s)
-    assert np.allclose(t_ref, res.time)
-    eh = np.max(np.abs(res.central_gap - h_ref))
-    ef = np.max(np.abs(res.hydrodynamic_force - f_ref)) / np.max(np.abs(f_ref))
-    st = res.stats
-    machine = platform.processor() or platform.machine()
-    print(f"machine: {machine}, python {platform.python_version()}")
-    print(f"default scenario (Fig. 4b, {st['radial_nodes']} nodes, rtol {args.rtol:g}): "
-          f"wall {min(walls):.3f} s warm (min of {args.repeat}; elastic matrix from the "
-          f"in-process cache), {walls[0]:.3f} s cold (first run, matrix build "
-          f"{setups[0]:.3f} s)")
-    print(f"  steps {st['steps']}, rejected {st['rejected_steps']}, Newton iterations "
-          f"{st['newton_iterations']}, LU {st['lu_decompositions']}, Jacobians {st['njev']}")
-    print(f"  max |central gap error| {eh * 1e9:.4f} nm, max force error {ef:.2e} of max F "
-          f"(reference converged to ~{est * 1e9:.4f} nm)")
+        for k, f in runs.items():
+            t0 = time.perf_counter()
+            results[k] = f()
+            walls[k].append(time.perf_counter() - t0)
+    plan = plan_numerics(s, DrainageSolver)
+    ref = reference(s, plan.zone_radius)
+    ref_res = simulate(dc.replace(s, numerics=dc.replace(s.numerics, radial_nodes=801,
+                                                         rtol=1e-10, atol=1e-16)),
+                       error_estimate=False)
+    print(f"machine: {platform.processor() or platform.machine()}, python "
+          f"{platform.python_version()}, load average {os.getloadavg()[0]:.2f}")
+    for k, res in results.items():
+        st = res.stats
+        e_prof, e0, _ = measured(res, ref)
+        est = res.error_estimate
+        est_text = ("no estimate" if est is None else
+                    f"estimate: profile {est.profile * 1e9:.4f} nm, h(0) "
+                    f"{est.central_gap * 1e9:.4f} nm")
+        print(f"{k:8s} {st['radial_nodes']} nodes, rtol {st.get('rtol', 1e-6):.2e}: warm min "
+              f"{min(walls[k]):.3f} s median {statistics.median(walls[k]):.3f} s, cold "
+              f"{colds[k]:.3f} s; {st['steps']} steps, {st['lu_decompositions']} LU; errors: "
+              f"profile {e_prof * 1e9:.4f} nm, h(0) {e0 * 1e9:.4f} nm, force "
+              f"{force_error(res, ref_res):.1e}; {est_text}")
+    ratio = statistics.median(walls["default"]) / statistics.median(walls["classic"])
+    print(f"default / classic wall (medians, warm): {ratio:.2f}")
 
 
 if __name__ == "__main__":

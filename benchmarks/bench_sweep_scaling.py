@@ -7,7 +7,9 @@ Issue 13 item 7 (sweeps did not scale). Each measurement runs in a fresh Python 
 every mode pays its own first imports and starts with an empty in-process elastic LRU:
 
 * ``inproc``: :func:`drainage_model.science.sweep.run_case` on each scenario in a loop, in
-  that process (BLAS pinned to one thread as in a worker) -- what the sweep costs without Dask;
+  that process after :func:`~drainage_model.science.sweep.prepare_worker` (BLAS on one
+  thread, solver imported, as on a worker) -- what the sweep costs without Dask (the CLI has
+  no in-process mode);
 * ``1``, ``2``, ...: :func:`~drainage_model.science.sweep.run_sweep` on a fresh
   ``LocalCluster`` of that many worker processes.
 
@@ -25,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -43,11 +46,11 @@ def measure_once(sweep: str, mode: str) -> dict[str, Any]:
     import warnings
 
     warnings.simplefilter("ignore")
-    from drainage_model.science.sweep import _pin_blas, load_sweep, run_case, run_sweep
+    from drainage_model.science.sweep import load_sweep, prepare_worker, run_case, run_sweep
 
     spec = load_sweep(sweep)
     if mode == "inproc":
-        _pin_blas()
+        prepare_worker()  # as on every worker: BLAS pinned, malloc thresholds, imports
         t0 = time.perf_counter()
         outs = [run_case(s) for s in spec.scenarios]
         compute = time.perf_counter() - t0
@@ -58,6 +61,7 @@ def measure_once(sweep: str, mode: str) -> dict[str, Any]:
         startup = res.total_time - res.compute_time
     return {"cases": len(outs), "compute_time": compute, "startup": startup,
             "task_times": [o.get("task_time", o["summary"]["wall_time"]) for o in outs],
+            "task_cpu_times": [o.get("task_cpu_time", math.nan) for o in outs],
             "wall_times": [o["summary"]["wall_time"] for o in outs],
             "failed": sum(o["summary"]["status"] != "ok" for o in outs)}
 
@@ -105,18 +109,20 @@ def main(argv: list[str] | None = None) -> None:
           f"load average before {load0[0]:.2f}/{load0[1]:.2f}, after {load1[0]:.2f}/"
           f"{load1[1]:.2f} (1/5 min)")
     print("| mode | cache | cases/s | task cost per case, s (median / min / max) | "
-          "start-up, s | failed |")
-    print("|---|---|---|---|---|---|")
+          "task CPU per case, s (median) | start-up, s | failed |")
+    print("|---|---|---|---|---|---|---|")
     medians: dict[str, float] = {}
     for key, ms in raw.items():
         mode, cache = key.split("/")
         rate = statistics.median(m["cases"] / m["compute_time"] for m in ms)
         medians[key] = rate
         tasks = [t for m in ms for t in m["task_times"]]
+        cpus = [t for m in ms for t in m.get("task_cpu_times", [])]
         start = statistics.median(m["startup"] for m in ms)
         label = "in-process" if mode == "inproc" else f"{mode} worker(s)"
         print(f"| {label} | {cache} | {rate:.2f} | {statistics.median(tasks):.3f} / "
-              f"{min(tasks):.3f} / {max(tasks):.3f} | {start:.2f} | "
+              f"{min(tasks):.3f} / {max(tasks):.3f} | {statistics.median(cpus):.3f} | "
+              f"{start:.2f} | "
               f"{sum(m['failed'] for m in ms)} |")
     for cache in caches:
         one, two, inp = (medians.get(f"{m}/{cache}") for m in ("1", "2", "inproc"))

@@ -2,8 +2,12 @@
 
 Run:  python benchmarks/verification_numbers.py
 
-Each block names its reference (VERIFICATION.md section or the independent converged run in
-tests/data). The test suite asserts bounds on the same quantities; this script reports them.
+Each block names its reference: the closed-form rigid-sphere law of
+:mod:`drainage_model.physics.rigid_reference`, or the independent converged run
+``tests/data/fig4a_noslip_reference.npz``. The test suite asserts bounds on the same quantities;
+this script reports them. The morphology block uses the definitions and the runs of
+``drainage figures`` (:func:`drainage_model.science.figures.onset_time`, default numerics), so
+its onset times are the ``fig3a_*``/``fig3b_*_onset_*`` entries of ``drainage figures --facts``.
 """
 
 from __future__ import annotations
@@ -16,6 +20,7 @@ import numpy as np
 
 from drainage_model.physics.rigid_reference import rigid_spring_finite_disk
 from drainage_model.scenario.parameters import Scenario
+from drainage_model.science import figures
 from drainage_model.solver.simulation import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -68,17 +73,27 @@ def reference_block() -> None:
 
 
 def morphology_block() -> None:
-    print("## Morphology (Fig. 4b, 200 nodes, rtol 1e-6), first profile with each shape")
-    times = tuple(np.round(np.arange(40.0, 120.01, 0.5), 6))
-    for model, hs in (("layered", 35e-9), ("layered", 0.0), ("half_space", 35e-9)):
-        s = replace(BASE, coating=dict(model=model), fluid=dict(shifted_plane=hs),
-                    protocol=dict(profile_times=times))
-        r = simulate(s)
-        first = {}
-        for p in r.profiles:
-            first.setdefault(p.shape_class, p.time)
-        print(f"  {model:10s} hs = {hs * 1e9:4.0f} nm: onsets {first}; final "
-              f"{r.shape_class}, dimple radii {[round(x * 1e6, 1) for x in r.dimple_radii]} um")
+    print("## Morphology (Fig. 4b, default numerics): the runs and the onset definition of "
+          "`drainage figures` (a feature counts once its swing exceeds "
+          f"{figures.OBSERVABLE_DEPTH * 1e9:g} nm; profiles every {figures.ONSET_DT:g} s)")
+    runs = figures.Runs()
+    for model, hs in (("layered", 35e-9), ("layered", 0.0), ("half_space", 0.0),
+                      ("half_space", 35e-9)):
+        r = figures._fig4b_dense(runs, hs, model)  # the run behind Figs. 3a and 3b
+        t_on = figures.onset_time(r.profiles)
+        line = f"  {model:10s} hs = {hs * 1e9:4.0f} nm: onset {t_on} s"
+        if t_on is not None:
+            radii = []
+            for p in (next(p for p in r.profiles if abs(p.time - t_on) < 1e-9), r.profiles[-1]):
+                f = figures.profile_features(p.r, p.gap)
+                rd = [x for x in (f.primary_radius, f.secondary_radius) if x is not None]
+                radii.append(f"{p.time:g} s: {f.shape_class}, r_d "
+                             f"{', '.join(f'{x * 1e6:.1f}' for x in rd)} um")
+            line += "; " + "; ".join(radii)
+        est = r.error_estimate
+        line += (f" ({r.stats['radial_nodes']} nodes, rtol {r.stats['rtol']:.2g}, "
+                 f"profile error estimate {est.profile * 1e9:.3f} nm)")
+        print(line)
 
 
 def main() -> None:

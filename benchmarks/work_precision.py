@@ -61,6 +61,8 @@ from drainage_model.solver.stepper import DrainageSolver, default_grid  # noqa: 
 
 ROOT = Path(__file__).resolve().parents[1]
 GAP_TARGET = 0.05e-9  # (b): central-gap error target, m
+#: numerics.accuracy of the accuracy-driven curve (m): pilot, run and companion all counted
+ACCURACIES = (0.5e-9, 0.2e-9, 0.1e-9, 0.05e-9, 0.02e-9)
 TIME_TARGET = 0.1  # (b): wall-time target, s
 
 
@@ -104,6 +106,24 @@ def build_time(s: Scenario, repeat: int) -> float:
     return best
 
 
+def cold_accuracy_run(s: Scenario) -> float:
+    """Wall time of one accuracy-driven ``simulate`` with both elastic-matrix caches off."""
+    old_env = os.environ.get("DRAINAGE_CACHE_DIR")
+    os.environ["DRAINAGE_CACHE_DIR"] = "off"
+    limit = ec.cache_info().max_bytes
+    ec.set_cache_limit(0)
+    try:
+        t0 = time.perf_counter()
+        simulate(s)
+        return time.perf_counter() - t0
+    finally:
+        ec.set_cache_limit(limit)
+        if old_env is None:
+            os.environ.pop("DRAINAGE_CACHE_DIR", None)
+        else:
+            os.environ["DRAINAGE_CACHE_DIR"] = old_env
+
+
 def run_ndf(s: Scenario):
     """One warm run (elastic matrix from the cache, which the caller has filled)."""
     t0 = time.perf_counter()
@@ -138,7 +158,8 @@ def reference(s: Scenario, quick: bool) -> dict:
     runs = {}
     t0 = time.perf_counter()
     for n in nodes:
-        runs[n] = simulate(with_numerics(s, radial_nodes=n, rtol=1e-10, atol=1e-16))
+        runs[n] = simulate(with_numerics(s, radial_nodes=n, rtol=1e-10, atol=1e-16),
+                           error_estimate=False)
     wall = time.perf_counter() - t0
 
     # with contact (h_s > 0, stiff coatings) the runs stop at slightly different times: use
@@ -264,6 +285,16 @@ def plot(path: Path, data: dict) -> None:
                     if r["rtol"] in (1e-4, 1e-9):
                         ax.annotate(f"{r['rtol']:.0e}", (xx, r["cold"]), fontsize=6,
                                     textcoords="offset points", xytext=(3, 3))
+            acc = d.get("accuracy", [])
+            if acc:
+                x = [r[key] * scale for r in acc]
+                ax.plot(x, [r["cold"] for r in acc], "*-", color="k", ms=7,
+                        label="accuracy-driven (cold; pilot + run + companion)")
+                ax.plot(x, [r["warm"] for r in acc], "*--", color="k", mfc="none", ms=7,
+                        lw=0.8, label="accuracy-driven (warm K)")
+                for r, xx in zip(acc, x, strict=True):
+                    ax.annotate(f"{r['accuracy'] * 1e9:g} nm", (xx, r["warm"]), fontsize=6,
+                                textcoords="offset points", xytext=(3, -8))
             for p in d["picard"]:
                 mk = "s" if p["relaxation"] == "adaptive" else "D"
                 ax.plot(p[key] * scale, p["wall"], mk, color="tab:red" if mk == "s"
@@ -281,7 +312,8 @@ def plot(path: Path, data: dict) -> None:
                 ax.legend(fontsize=6, loc="best")
     for k in range(2 * len(names), nrows * ncols):
         axes[k // ncols][k % ncols].axis("off")
-    fig.suptitle("Work-precision: adaptive NDF (circles) vs the paper's fixed-step Picard "
+    fig.suptitle("Work-precision: adaptive NDF on fixed grids (circles), accuracy-driven runs "
+                 "with their error estimate (stars), the paper's fixed-step Picard "
                  "(squares/diamonds); dotted: reference accuracy", fontsize=11)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -367,7 +399,25 @@ def main(argv=None) -> None:
                   f"{st['steps']} steps, {st['iterations']} iterations (max "
                   f"{st['max_step_iterations']}/step, {st['unconverged_steps']} unconverged), "
                   f"err h {eh * 1e9:.4f} nm, err F {ef:.2e}{tc}", flush=True)
-        data[name] = dict(ref=ref, ndf=rows, picard=pic)
+        acc_rows = []
+        for acc in ACCURACIES:
+            sa = with_numerics(s0, accuracy=acc)
+            cold = cold_accuracy_run(sa)
+            warm, res = math.inf, None
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                res = simulate(sa)
+                warm = min(warm, time.perf_counter() - t0)
+            eh, ef = errors(res, ref)
+            est = res.error_estimate
+            acc_rows.append(dict(accuracy=acc, warm=warm, cold=cold, eh=eh, ef=ef,
+                                 n=res.stats.get("radial_nodes"), rtol=res.stats.get("rtol"),
+                                 est_h=est.central_gap, est_F=est.force))
+            print(f"accuracy {acc * 1e9:5.2f} nm: N = {res.stats.get('radial_nodes')}, rtol "
+                  f"{res.stats.get('rtol', 0):.1e}, cold {cold:.3f} s, warm {warm:.3f} s, "
+                  f"err h {eh * 1e9:.4f} nm (estimate {est.central_gap * 1e9:.4f}), err F "
+                  f"{ef:.2e} (estimate {est.force:.1e})", flush=True)
+        data[name] = dict(ref=ref, ndf=rows, picard=pic, accuracy=acc_rows)
 
     # ---------------- (a) speed ratio at equal or better accuracy
     print("\n(a) speed ratio picard / NDF at equal or better accuracy (both max errors "

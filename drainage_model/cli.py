@@ -454,8 +454,14 @@ def cmd_fit(args: argparse.Namespace) -> int:
             if not value > 0:
                 raise FitError(f"{label} must be > 0")
         log = print if args.verbose else None
+        radial_nodes, rtol = args.radial_nodes, args.rtol
+        if args.accuracy is not None:
+            scenarios = [_with_accuracy(sc, args.accuracy) for sc in scenarios]
+        else:  # the fit's classic numerics: tens of model runs, 120 nodes each
+            radial_nodes = 120 if radial_nodes is None else radial_nodes
+            rtol = 1e-6 if rtol is None else rtol
         result = fit_curves(curves, scenarios, args.fit or ["shifted_plane"], initial=initial,
-                            radial_nodes=args.radial_nodes, rtol=args.rtol,
+                            radial_nodes=radial_nodes, rtol=rtol,
                             use_force=args.use_force, sigma_gap=sigma_gap,
                             sigma_force=sigma_force, log=log)
     except ModelRunError as exc:
@@ -651,7 +657,8 @@ def build_parser() -> argparse.ArgumentParser:
     figs.add_argument("--only", action="append", choices=list(FIGURES), metavar="NAME",
                       help="draw only this figure (repeatable): " + ", ".join(FIGURES))
     figs.add_argument("--radial-nodes", type=_positive_int, metavar="N",
-                      help="radial grid size of every run (default: the scenarios' 200)")
+                      help="radial grid size of every run (default: chosen by "
+                           "numerics.accuracy)")
     figs.add_argument("--facts", metavar="FILE.json",
                       help="write the measured numbers (onset times, tau, gaps) as JSON")
     figs.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
@@ -678,10 +685,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="weight of the gap residuals (default 1 nm)")
     fit.add_argument("--sigma-force", default="1 uN", metavar="FORCE",
                      help="weight of the force residuals (default 1 uN)")
-    fit.add_argument("--radial-nodes", type=_positive_int, default=120, metavar="N",
-                     help="radial nodes of the inner simulations (default 120)")
-    fit.add_argument("--rtol", type=float, default=1e-6,
-                     help="solver tolerance of the inner simulations (default 1e-6)")
+    fit.add_argument("--radial-nodes", type=_positive_int, default=None, metavar="N",
+                     help="radial nodes of the inner simulations (default 120; with "
+                          "--accuracy: chosen from it)")
+    fit.add_argument("--rtol", type=float, default=None,
+                     help="solver tolerance of the inner simulations (default 1e-6; with "
+                          "--accuracy: chosen from it)")
+    fit.add_argument("--accuracy", metavar="LENGTH",
+                     help='accuracy-driven inner simulations, e.g. "0.1 nm" (sets '
+                          "numerics.accuracy; slower than the default 120 nodes)")
     fit.add_argument("-o", "--output", metavar="DIR",
                      help="write DIR/fit.json (SI) and DIR/fit.png")
     fit.add_argument("-v", "--verbose", action="store_true",

@@ -15,6 +15,19 @@ be split across FMUs).
 
 import math
 
+# Several FMUs in one process share module names. fmpy deletes an FMU's extracted folder
+# after simulate_fmu, so the drainage_model/pythonfmu packages a previous FMU loaded from
+# there can no longer import their submodules: drop such stale packages, so that this FMU
+# imports its own copies (a package the host installed and imported is left alone).
+import os as _os
+import sys as _sys
+
+for _pkg in ("drainage_model", "pythonfmu"):
+    _mod = _sys.modules.get(_pkg)
+    if _mod is not None and not all(_os.path.isdir(p) for p in getattr(_mod, "__path__", ())):
+        for _name in [m for m in _sys.modules if m == _pkg or m.startswith(_pkg + ".")]:
+            del _sys.modules[_name]
+
 from pythonfmu import DefaultExperiment
 
 from drainage_model.cosim.fmi_support import NEVER, GuardedSlave

@@ -16,9 +16,12 @@
   ``off``, and the in-process hit/miss counters tested in ``tests/solver/test_shortcuts.py``
   are unaffected (a disk hit counts as an in-process miss). Tests of the cache itself point the
   variable at their own ``tmp_path``.
-* Process exit: pythonfmu FMUs crash at interpreter exit (upstream PythonFMU issue #228, see
-  FMI-NOTES.md), so the pytest process leaves through ``os._exit(exitstatus)`` after pytest has
-  printed its summary and the output is flushed. Set ``DRAINAGE_NO_OS_EXIT=1`` to exit normally
+* Process exit: pythonfmu 0.7.0's native library can abort a process at interpreter exit (a
+  double release of a global ``shared_ptr``; upstream PythonFMU issue #228). This project's
+  FMUs fix that themselves (``drainage_model.cosim.fmi_support.guard_pythonfmu_exit``, tested in
+  child processes by ``tests/cosim/fmu/test_fmus.py``); the pytest process nevertheless leaves
+  through ``os._exit(exitstatus)`` after pytest has printed its summary and the output is
+  flushed, for FMUs or hosts without that guard. Set ``DRAINAGE_NO_OS_EXIT=1`` to exit normally
   (e.g. when pytest runs inside another Python program that must continue).
 """
 

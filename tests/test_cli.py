@@ -473,10 +473,14 @@ def test_contact_summary_prints_no_negative_gap(tmp_path, capsys):
     rows = {line.split("  ")[1].strip(): line for line in out.splitlines()
             if line.startswith("  ")}
     assert "contact" in rows and rows["contact"].split()[1] == "at"
-    assert "-" not in rows["minimum gap"] and "-" not in rows["central gap"]
-    assert "gaps below 0 at contact (down to -" in rows["note"]
-    assert "nm, rounding) are reported as 0" in rows["note"]
+    # the value, not its "± error" (which may print as 1.0e-04 nm)
+    for row in ("minimum gap", "central gap"):
+        value = rows[row].split(row, 1)[1].split("±")[0]
+        assert "-" not in value, rows[row]
     ts = read_timeseries(tmp_path / "out" / "timeseries.csv")
+    if "note" in rows:  # the contact root fell a rounding below 0 (depends on the last bits)
+        assert "gaps below 0 at contact (down to -" in rows["note"]
+        assert "nm, rounding) are reported as 0" in rows["note"]
     assert np.all(ts["central_gap"] >= 0) and np.all(ts["minimum_gap"] >= 0)
 
 

@@ -23,9 +23,11 @@ the previous communication point, so each FMU in a feedback loop adds up to one 
 the coupling error is O(h) (first order). Outputs with direct feedthrough are not iterated
 (no Gauss-Seidel, no algebraic-loop solution): keep stiff algebraic couplings inside one FMU.
 
-An FMI call that returns an error status (fmpy raises ``FMICallException``; pythonfmu FMUs
-report every error as ``fmi2Discard`` from ``fmi2DoStep``) raises :class:`MasterError` naming
-the component, the call and the time, with the messages the FMU logged.
+An FMI call that returns an error status (fmpy raises ``FMICallException``; our pythonfmu FMUs
+answer a bad parameter, a non-finite input or a failed step with ``fmi2Fatal``, and an invalid
+``doStep`` call with ``fmi2Discard``, see drainage_model/cosim/fmi_support.py) raises
+:class:`MasterError` naming the component, the call and the time, with the messages the FMU
+logged.
 """
 
 from __future__ import annotations

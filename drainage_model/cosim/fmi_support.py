@@ -263,8 +263,10 @@ def _donate_references(objects: Iterable[Any]) -> None:
     ``fmi2FreeInstance`` drops them a second time. One donated reference per exception makes
     the counts balance: the objects stay alive until ``fmi2FreeInstance`` and are freed
     there, as without an error; an instance that is never freed leaks, as it would anyway.
-    ``Py_IncRef`` rather than a Python container: a container's reference would be released
-    again at interpreter shutdown, after ``fmi2FreeInstance`` had already freed the object.
+    ``Py_IncRef`` rather than a Python container: a container's reference is released again
+    at interpreter shutdown, after ``fmi2FreeInstance`` already freed the object (valgrind:
+    invalid reads in the garbage collector and in ``list_dealloc``). The container
+    (``_FATAL_KEEPALIVE``) is only the fallback for a process whose C API ctypes cannot reach.
     """
     objects = tuple(objects)
     try:

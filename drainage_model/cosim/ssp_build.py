@@ -18,7 +18,7 @@ variables each system-level quantity feeds (e.g. ``spring_constant`` ->
 ``contact.apparatus.spring_constant`` and ``spring.spring_constant``; ``drive_velocity`` ->
 ``motor.velocity`` and the start value of ``contact.drive_velocity``). The component-level
 ``.ssv`` files and the ``.ssd`` files are *generated* from it. Component-level bindings are
-used because libcosim ignores bindings on the system element (FMI-NOTES.md).
+used because libcosim ignores bindings on the system element (see ssp/README.md).
 
 The reviewed source trees ``ssp/<System>/SystemStructure.ssd`` + ``resources/<set>.<component>.ssv``
 are the output of :func:`write_sources` (``python -m drainage_model.cosim.ssp_build write``);

@@ -16,7 +16,7 @@ Conventions
 
   and X of eq. 4 (:mod:`drainage_model.physics.layered_kernel`).  ``X = 1`` is the half-space.
 
-Splitting (NUMERICS.md §2.2 item 5): ``K = K_HS + K_corr``.
+Splitting: ``K = K_HS + K_corr``.
 
 ``K_HS`` -- Boussinesq ring kernel (Johnson, *Contact Mechanics*, 1985, §3.4):
 
@@ -60,12 +60,12 @@ the matrix product ``J0(xi_q r_i) diag(w_q (X_q - 1)) Phat(xi_q)_j`` in chunks o
 The cost grows like ``r_max/delta``: above ``max_xi_points`` quadrature nodes (default
 16384, i.e. ``r_max/delta`` above ~560) a :class:`~drainage_model.scenario.errors.ParameterError`
 naming ``coating.thickness`` is raised and the thin-layer operator
-(:func:`thin_layer_operator`, VERIFICATION.md §3.4) is the recommended model; for such thin
+(:func:`thin_layer_operator`) is the recommended model; for such thin
 layers ``w`` is local, and for a pressure varying on the scale ``l`` the two-term operator has
 a relative error ``O((delta/l)^4)`` for compressible layers and ``O((delta/l)^2)`` at
 ``nu = 1/2`` (``-43 (delta/c)^2`` at the centre of the drainage load, ``c = sqrt(2RD)``).
 
-Numerical ill-conditioning (NUMERICS.md §2.3): ``K`` is a smoothing operator and, for
+Numerical ill-conditioning: ``K`` is a smoothing operator and, for
 ``nu -> 1/2`` thin layers, nearly singular at low wavenumber; it is meant to be applied
 forward only -- never invert it.
 """
@@ -453,7 +453,8 @@ def build_influence_matrix(r: ArrayLike, *, model: str, youngs_modulus: float,
 
 def thin_layer_operator(r: ArrayLike, *, youngs_modulus: float, poisson_ratio: float,
                         thickness: float) -> np.ndarray:
-    """Dense ``(n, n)`` matrix of the two-term thin-layer model (VERIFICATION.md §3.4)
+    """Dense ``(n, n)`` matrix of the two-term thin-layer model (the first two terms of the
+    small-x series of X, :func:`~drainage_model.physics.layered_kernel.thin_layer_coefficients`)
 
         w = (2 c1 delta/E*) p - (2 c3 delta^3/E*) lap p,   lap p = (1/r) d/dr (r dp/dr),
 

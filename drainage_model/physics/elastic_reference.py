@@ -3,9 +3,11 @@
 All displacements follow the project convention: ``w > 0`` is the surface pushed away from the
 sphere (the gap opens) under a positive pressure; ``E* = E/(1 - nu^2)``, ``G = E/(2(1+nu))``,
 ``M = E(1-nu)/((1+nu)(1-2nu))`` (bonded, oedometric modulus).  Sources: Johnson, *Contact
-Mechanics* (1985) §3.4 for the uniform disk; VERIFICATION.md §3.2 and §3.4 (derived there) for
-the drainage-pressure closed forms and the layered reference integral; Wang & Frechette (2018)
-eq. 3-5 for the transform convention.
+Mechanics* (1985) §3.4 for the uniform disk; the drainage-pressure closed forms and the layered
+reference integral are derived from the Hankel transform of the drainage load below (``X = 1``
+for the half-space, the small-x series of X for thin layers) and checked against quadrature in
+tests/physics/test_elastic_matrix.py; Wang & Frechette (2018) eq. 3-5 for the transform
+convention.
 
 The drainage load ``p(r) = p_c (1 + r^2/c^2)^{-2}`` is the rigid-sphere drainage pressure
 ``p = 3 eta R V / h^2`` with ``h = D + r^2/(2R)``: ``c = sqrt(2 R D)`` and ``p_c = 3 eta R V/D^2``
@@ -92,7 +94,7 @@ def drainage_pressure(r: ArrayLike, *, p_center: float, length: float) -> np.nda
 
 def drainage_pressure_half_space(r: ArrayLike, *, p_center: float, length: float,
                                  youngs_modulus: float, poisson_ratio: float) -> np.ndarray:
-    """Half-space response to ``p_c (1 + r^2/c^2)^{-2}`` (VERIFICATION.md §3.2, closed form)::
+    """Half-space response to ``p_c (1 + r^2/c^2)^{-2}`` (closed form)::
 
         w(r) = (p_c c/E*) E(m)/sqrt(1 + r^2/c^2),   m = r^2/(r^2 + c^2)
 
@@ -118,7 +120,7 @@ def far_field_half_space(r: ArrayLike, *, force: float, youngs_modulus: float,
 def winkler_displacement(p: ArrayLike, *, thickness: float, youngs_modulus: float,
                          poisson_ratio: float) -> np.ndarray:
     """Thin compressible bonded layer (Winkler / oedometric): ``w = delta p/M``
-    (VERIFICATION.md §3.2; ``1/M = 2 c1/E*``).  Zero at ``nu = 1/2``."""
+    (``1/M = 2 c1/E*``, the first term of the small-x series of X).  Zero at ``nu = 1/2``."""
     pa = np.asarray(p, dtype=float)
     return thickness * pa / oedometric_modulus(youngs_modulus, poisson_ratio)
 
@@ -130,7 +132,7 @@ def incompressible_thin_layer_drainage(r: ArrayLike, *, sphere_radius: float, ga
 
     For ``delta`` small compared with ``c = sqrt(2 R D)`` the layer responds as
     ``w = -(delta^3/(3G)) lap p`` (``X ~ (2/3) x^3``, ``G = E/3``), and with
-    ``p = 3 eta R V/h^2``, ``h = D(1 + x^2)``, ``x = r/c`` (VERIFICATION.md §3.2)::
+    ``p = 3 eta R V/h^2``, ``h = D(1 + x^2)``, ``x = r/c``::
 
         u(r) = (delta^3 eta V/(2 G D^3)) (8 - 16 x^2)/(1 + x^2)^4
 
@@ -161,7 +163,7 @@ def _layered_integral(T: float, nu: float, rho: float) -> float:
 
 def layered_center_displacement(thickness_ratio: float, poisson_ratio: float) -> float:
     """``w(0) E*/(p_c c) = int_0^inf X(k T') k K1(k) dk`` for the load
-    ``p_c (1 + r^2/c^2)^{-2}`` on a bonded layer, ``T' = delta/c`` (VERIFICATION.md §3.4).
+    ``p_c (1 + r^2/c^2)^{-2}`` on a bonded layer, ``T' = delta/c``.
 
     Half-space (``T' -> inf``): ``pi/2``; thin layer: ``2 c1 T' + 16 c3 T'^3 + ...``
     (``int k^2 K1 = 2``, ``int k^4 K1 = 16``).  Adaptive quadrature (scipy ``quad``), ~1e-12.

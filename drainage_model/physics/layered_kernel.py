@@ -12,11 +12,12 @@ half-space response (``X = 1``) filtered by
     X(x) = [g(1 - e^{-4x}) - 4x e^{-2x}] / [g(1 + e^{-4x}) + (g^2 + 1 + 4x^2) e^{-2x}],
     g = 3 - 4 nu,  x = xi delta                                                 (eq. 4)
 
-(``1/corr`` of ContactMechanics; VERIFICATION.md §3.4).  ``X -> 1`` for ``x -> inf``
+(``1/corr`` of ContactMechanics).  ``X -> 1`` for ``x -> inf``
 (half-space) and ``X = c1 x + c3 x^3 + ...`` for ``x -> 0`` (thin layer; Winkler term
-``c1 = (1-2nu)/(2(1-nu)^2)`` and bending-free incompressible term ``c3``).
+``c1 = (1-2nu)/(2(1-nu)^2)`` and bending-free incompressible term ``c3``; these thin-layer limits
+are discussed by Chandler & Vella, Proc. R. Soc. A 476 (2020)).
 
-Numerics (NUMERICS.md §2.3):
+Numerics:
 
 * Only the ``e^{-2x}`` form is used (the cosh/sinh form overflows); ``x`` is clipped at 1000,
   where ``e^{-2x}`` underflows to 0 and X = 1 exactly in double precision.
@@ -72,7 +73,8 @@ def _check_nu(poisson_ratio: float) -> float:
 
 
 def thin_layer_coefficients(nu: float) -> tuple[float, float]:
-    """``(c1, c3)`` of ``X(x) = c1 x + c3 x^3 + O(x^5)`` (VERIFICATION.md §3.4).
+    """``(c1, c3)`` of ``X(x) = c1 x + c3 x^3 + O(x^5)`` (the Taylor series of eq. 4; checked
+    against exact series division in tests/physics/test_layered_kernel.py).
 
     ``c1 = (1-2nu)/(2(1-nu)^2)`` (Winkler: ``2 c1/E* = 1/M``, ``M`` the oedometric modulus) and
     ``c3 = nu(4nu-1)/(6(1-nu)^3)`` (``2 c3/E* = 1/(3G)`` at ``nu = 1/2``).
@@ -167,7 +169,7 @@ def layered_kernel_minus_one(x: ArrayLike, poisson_ratio: float) -> np.ndarray:
 
     ``-> -1`` for ``x -> 0`` and ``~ -(4x^2 + 4x + g^2 + 1) e^{-2x}/g`` for large ``x``; exactly 0
     once ``e^{-2x}`` underflows (``x > ~372``).  This is the integrand factor of the layer
-    correction of the influence matrix (NUMERICS.md §2.2 item 5).
+    correction of the influence matrix (:mod:`drainage_model.physics.elastic_matrix`).
     """
     nu = _check_nu(poisson_ratio)
     xa = _as_x(x)

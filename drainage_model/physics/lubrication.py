@@ -5,7 +5,8 @@
            \\qquad m(h) = \\frac{(h + h_s)^3}{12\\eta}\\,\\phi
 
 ``h_s`` is the shifted no-slip plane of eq. 2 (Vinogradova & Yakubov 2006). The optional
-Navier slip factor ``phi`` (slip length ``b``, VERIFICATION.md §3.1) multiplies the flux:
+Navier slip factor ``phi`` (slip length ``b``; Vinogradova, Langmuir 11, 2213 (1995))
+multiplies the flux:
 two slipping walls ``phi = 1 + 6b/H``, one wall ``phi = (H + 4b)/(H + b)``, ``H = h + h_s``.
 
 Discretely (radial_grid.py), with the face gap
@@ -36,14 +37,16 @@ class Mobility:
     slip_length: float = 0.0
     slip_walls: str = "both"
 
-    def __call__(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(m, dm/dh)``; NaN where ``h + h_s <= 0`` (outside the model)."""
+    def __call__(self, h: np.ndarray, derivative: bool = True
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Return ``(m, dm/dh)`` (``dm/dh`` None unless ``derivative``); NaN where
+        ``h + h_s <= 0`` (outside the model)."""
         H = h + self.shifted_plane
         H = np.where(H > 0.0, H, np.nan)
         c = 1.0 / (12.0 * self.viscosity)
         b = self.slip_length
         if b == 0.0:
-            return c * H**3, 3.0 * c * H**2
+            return c * H**3, (3.0 * c * H**2 if derivative else None)
         if self.slip_walls == "both":
             # m = c (H^3 + 6 b H^2)
             return c * (H**3 + 6.0 * b * H**2), c * (3.0 * H**2 + 12.0 * b * H)
@@ -51,6 +54,14 @@ class Mobility:
         q = (H + 4.0 * b) / (H + b)
         dq = -3.0 * b / (H + b) ** 2
         return c * H**3 * q, c * (3.0 * H**2 * q + H**3 * dq)
+
+
+def _face_differences(p: np.ndarray) -> np.ndarray:
+    """``p_{i+1} - p_i`` over the faces i+1/2, i = 0..N-1, with ``p_N = 0`` at r_max."""
+    dp = np.empty_like(p)
+    np.subtract(p[1:], p[:-1], out=dp[:-1])
+    dp[-1] = -p[-1]
+    return dp
 
 
 class LubricationOperator:
@@ -65,24 +76,25 @@ class LubricationOperator:
         # overshoots its face value by (r_{i+1} - r_i)^2/(8R); remove that part exactly.
         self.face_shift = np.diff(grid.r) ** 2 / (8.0 * sphere_radius)
 
-    def face_coefficients(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Face conductances ``G m(h_f)`` and ``G m'(h_f)/2`` (= d/dh_i = d/dh_{i+1})."""
+    def face_coefficients(self, h: np.ndarray, derivative: bool = True
+                          ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Face conductances ``G m(h_f)`` and ``G m'(h_f)/2`` (= d/dh_i = d/dh_{i+1}; None
+        unless ``derivative``)."""
         hf = 0.5 * (h[:-1] + h[1:]) - self.face_shift
-        m, dm = self.mobility(hf)
-        return self.G * m, 0.5 * self.G * dm
+        m, dm = self.mobility(hf, derivative)
+        return self.G * m, (0.5 * self.G * dm if derivative else None)
 
     def apply(self, h: np.ndarray, p: np.ndarray) -> np.ndarray:
         """``L(h) p`` at the unknown nodes; ``h`` has N+1 entries, ``p`` N (p_N = 0)."""
-        cond, _ = self.face_coefficients(h)
-        pf = np.append(p, 0.0)
-        flux = cond * (pf[1:] - pf[:-1])  # outward flux through face i+1/2 (per radian)
+        cond, _ = self.face_coefficients(h, derivative=False)
+        flux = cond * _face_differences(p)  # outward flux through face i+1/2 (per radian)
         out = flux.copy()
         out[1:] -= flux[:-1]
         return out
 
     def outer_flux(self, h: np.ndarray, p: np.ndarray) -> float:
         """Volume flux per radian into the domain through the last face (next to r_max)."""
-        cond, _ = self.face_coefficients(h)
+        cond, _ = self.face_coefficients(h, derivative=False)
         return float(cond[-1] * (0.0 - p[-1]))
 
     def jacobian_parts(self, h: np.ndarray, p: np.ndarray):
@@ -93,8 +105,7 @@ class LubricationOperator:
         ``d/dh_i = q_{i+1/2} - q_{i-1/2}``, ``d/dh_{i+1} = q_{i+1/2}``.
         """
         cond, dcond = self.face_coefficients(h)
-        pf = np.append(p, 0.0)
-        dp = pf[1:] - pf[:-1]
+        dp = _face_differences(p)
         q = dcond * dp  # per face
         n = self.n
         diag = -cond.copy()

@@ -6,7 +6,7 @@ Node ``i`` owns the control volume ``[f_{i-1/2}, f_{i+1/2}]`` with faces at the 
 (``f_{-1/2} = 0``) and weight ``A_i = (f_{i+1/2}^2 - f_{i-1/2}^2)/2`` (area per radian), so that
 the conservative form of eq. 1-2 reads ``A_i dh_i/dt = [r m(h) dp/dr]_{i-1/2}^{i+1/2}``.
 
-The spacing follows a smooth sinh map (NUMERICS.md §2.2 item 6): nearly uniform over the
+The spacing follows a smooth sinh map: nearly uniform over the
 contact/dimple region ``r < r_fine`` and stretched geometrically out to ``r_max``; a smooth map
 keeps the finite-volume scheme second order.
 """

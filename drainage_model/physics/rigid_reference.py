@@ -2,7 +2,7 @@
 
 Shared by the tests, the benchmarks and users (cf. ContactMechanics ``ReferenceSolutions``).
 
-* Infinite film, shifted plane ``h_s`` (VERIFICATION.md §3.1): drag
+* Infinite film, shifted plane ``h_s``: drag
   ``F = 6 pi eta R^2 (-dD/dt)/(D + h_s)`` and ``D = h0 - V t + F/k`` give a Bernoulli equation,
   linear in ``y = 1/(D^ + h^_s)``, solved in closed form with ``erf``.
 * Finite disk with ``p = 0`` at ``r_max`` (the paper's outer condition): integrating eq. 2 for a

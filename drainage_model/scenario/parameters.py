@@ -484,7 +484,7 @@ class Numerics:
 
 @dataclass(frozen=True)
 class DimensionlessGroups:
-    """The paper's dimensionless groups (eq. 7; VERIFICATION.md conventions).
+    """The paper's dimensionless groups (eq. 7 of Wang & Frechette 2018).
 
     ``T = delta / sqrt(R h0)`` (``None`` unless layered), ``kappa = eta |V| R^{3/2} /
     (E* h0^{5/2})`` (``None`` for rigid), ``beta = k h0^2 / (6 pi eta R^2 |V|)`` (``None`` for

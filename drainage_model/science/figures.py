@@ -22,11 +22,12 @@ not convex at that depth (:func:`onset_time`).
 
 *Fig. 3b radial scale.* The paper's green line ``r_d = sqrt(t_d/2)`` is the Hertz (dry contact)
 radius ``a = sqrt(R d)`` with indentation ``d = V t_d`` if radii are scaled with
-``sqrt(2 R h0)`` (VERIFICATION.md §3.6); with the ``sqrt(R h0)`` scale of eq. 7 Hertz reads
-``sqrt(t_d)``. We checked it on the model: for the half-space under prescribed motion (k = inf)
-the rim radius grows as ``r_d^2 / (R h0) = 0.92 t_d`` (i.e. ``r_d / sqrt(2 R h0) = sqrt(0.46
-t_d)``). Fig. 3b is therefore drawn with ``r_d / sqrt(2 R h0)`` on the left axis (so that the
-green line is the Hertz law) and ``r_d / sqrt(R h0)`` on the right axis.
+``sqrt(2 R h0)`` (Hertz: Johnson, *Contact Mechanics*, 1985, ch. 4); with the ``sqrt(R h0)``
+scale of eq. 7 Hertz reads ``sqrt(t_d)``. We checked it on the model: for the half-space under
+prescribed motion (k = inf) the rim radius grows as ``r_d^2 / (R h0) = 0.92 t_d`` (i.e.
+``r_d / sqrt(2 R h0) = sqrt(0.46 t_d)``). Fig. 3b is therefore drawn with ``r_d / sqrt(2 R h0)``
+on the left axis (so that the green line is the Hertz law) and ``r_d / sqrt(R h0)`` on the right
+axis.
 """
 
 from __future__ import annotations
@@ -194,8 +195,9 @@ def onset_time(profiles: Iterable, min_depth: float = OBSERVABLE_DEPTH) -> float
 
 
 def stefan_reynolds_fit(t_s: np.ndarray, h: np.ndarray, hs: float) -> tuple[float, float]:
-    """Fit ``(h + hs)/(h_stop + hs) = (1 + 2 t_s/tau)^(-1/2)`` (VERIFICATION.md §3.5) to the
-    central gap after the motor stops; returns ``(tau, rms residual)`` (residual in the
+    """Fit ``(h + hs)/(h_stop + hs) = (1 + 2 t_s/tau)^(-1/2)`` (the Stefan-Reynolds
+    squeeze-film law of a flat disk, Stefan 1874, Reynolds 1886, with ``h + hs`` for ``h``) to
+    the central gap after the motor stops; returns ``(tau, rms residual)`` (residual in the
     dimensionless ratio). ``h_stop = h[0]`` at ``t_s = 0``."""
     from scipy.optimize import least_squares
 

@@ -264,7 +264,8 @@ def model_curve(scenario, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, An
     end = float(times[-1])
     pr = dc.replace(scenario.protocol, end_time=end, output_interval=end,
                     profile_times=tuple(times.tolist()))
-    run = simulate(dc.replace(scenario, protocol=pr))
+    # the model evaluations of a fit need no error estimate of their own (no companion run)
+    run = simulate(dc.replace(scenario, protocol=pr), error_estimate=False)
     gap = np.zeros(times.size)
     force = np.zeros(times.size)
     if run.profiles:

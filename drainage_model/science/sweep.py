@@ -23,8 +23,17 @@ implausible values (a bare number far from its parameter's scale, a key the case
 model ignores, a motor stop after the end) give one
 :class:`~drainage_model.scenario.errors.PlausibilityWarning` each (as for scenario files).
 
-Each scenario runs in a Dask task (:func:`run_case`) with BLAS pinned to one thread
-(threadpoolctl, on every worker and inside the task). The results are gathered into
+Each scenario runs in a Dask task (:func:`run_case`) on a single-threaded worker process
+prepared once by :func:`prepare_worker` (issue 13: a case used to cost 1.5-2x more inside a
+worker than in-process): BLAS pinned to one thread (threadpoolctl, on every worker and inside
+the task); glibc's malloc given back its usual thresholds (the Dask nanny starts workers with
+``MALLOC_TRIM_THRESHOLD_=65536``, which fixes the mmap threshold at 128 KiB: every dense
+matrix of the solver was then an ``mmap``/``munmap`` pair and fresh zeroed pages, ~16x the
+page faults); the solver imported before the first task. The cases are submitted so that
+scenarios sharing an elastic matrix (same coating) do not start together
+(:func:`submission_order`): with a cold disk cache two workers would otherwise build the same
+matrix at the same time. A task returns plain numbers and arrays (~40 kB), not the
+:class:`~drainage_model.solver.result.Result`. The results are gathered into
 
 * ``sweep.csv``: one row per scenario: ``case``, ``name``, the swept parameters (SI) and
   :data:`SUMMARY_COLUMNS`;
@@ -51,6 +60,8 @@ import numpy as np
 from ..scenario.errors import ParameterError, ScenarioFileError
 
 __all__ = [
+    "ERROR_ESTIMATE_FIELDS",
+    "LOCAL_CLUSTER_CONFIG",
     "SUMMARY_COLUMNS",
     "SUMMARY_UNITS",
     "SchedulerError",
@@ -58,22 +69,31 @@ __all__ = [
     "SweepResult",
     "load_sweep",
     "sweep_from_dict",
+    "prepare_worker",
     "run_case",
     "run_sweep",
+    "submission_order",
     "write_table",
     "write_netcdf",
 ]
 
 PathLike = str | os.PathLike[str]
 
+#: The run's own error estimate (``Result.error_estimate``, SI): largest estimated errors of
+#: the central gap, the minimum gap and the profile h(r, t) (m), and of the force relative to
+#: max |F| (dimensionless). Fields of :class:`~drainage_model.solver.result.ErrorEstimate`.
+ERROR_ESTIMATE_FIELDS: tuple[str, ...] = ("central_gap", "minimum_gap", "profile", "force")
 SUMMARY_COLUMNS: tuple[str, ...] = (
     "status", "final_central_gap", "min_gap", "min_gap_radius", "max_force", "shape_class",
     "dimple_onset_time", "contact_time", "wall_time", "steps",
+    *(f"error_estimate.{k}" for k in ERROR_ESTIMATE_FIELDS),
 )
 SUMMARY_UNITS: dict[str, str] = {
     "status": "", "final_central_gap": "m", "min_gap": "m", "min_gap_radius": "m",
     "max_force": "N", "shape_class": "", "dimple_onset_time": "s", "contact_time": "s",
-    "wall_time": "s", "steps": "",
+    "wall_time": "s", "steps": "", "error_estimate.central_gap": "m",
+    "error_estimate.minimum_gap": "m", "error_estimate.profile": "m",
+    "error_estimate.force": "",
 }
 SERIES = ("central_gap", "hydrodynamic_force", "separation", "spring_deflection",
           "motor_position", "minimum_gap", "minimum_gap_radius", "central_deformation")
@@ -225,6 +245,13 @@ def load_sweep(path: PathLike) -> SweepSpec:
 
 
 # --------------------------------------------------------------------------------- one case
+#: glibc ``mallopt`` parameters and the values :func:`_tune_malloc` sets: the upper ends of
+#: glibc's own dynamic thresholds (64-bit), i.e. what an ordinary process settles on.
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_MMAP_THRESHOLD = 32 * 2**20
+_TRIM_THRESHOLD = 2 * _MMAP_THRESHOLD
+
+
 def _pin_blas() -> None:
     """Limit BLAS/OpenMP pools of this process to one thread (used on every worker)."""
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
@@ -235,18 +262,66 @@ def _pin_blas() -> None:
     threadpool_limits(limits=1)
 
 
+def _tune_malloc() -> bool:
+    """Undo the Dask nanny's ``MALLOC_TRIM_THRESHOLD_=65536`` in this process (glibc only).
+
+    Setting any malloc threshold by environment switches off glibc's dynamic mmap threshold,
+    which stays at 128 KiB: every array above it (the solver's 200-400-node Jacobians and
+    matrices, 0.3-1.3 MB) is then mmapped, zero-filled page by page and unmapped again, and
+    the freed top of the heap is trimmed at 64 KiB. Measured on Fig. 4b cases: 16x the minor
+    page faults and ~1.5x the wall time of the same case in an ordinary process. Here the
+    thresholds are set, at run time, to where glibc's dynamic adjustment tops out (mmap above
+    32 MiB, trim above 64 MiB), which also covers workers started outside this module
+    (``--scheduler``). Returns whether both were set (``False``: not glibc, nothing done)."""
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    return bool(mallopt(_M_MMAP_THRESHOLD, _MMAP_THRESHOLD)
+                and mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD))
+
+
+def prepare_worker() -> dict[str, Any]:
+    """Make this process run cases as fast as an ordinary ``drainage run`` process: BLAS on
+    one thread (:func:`_pin_blas`), glibc malloc thresholds restored (:func:`_tune_malloc`)
+    and the solver modules imported, so that the first task does not pay the imports (~0.3 s)
+    inside the sweep's compute time. Run on every worker by :class:`PinBlasPlugin`; the
+    benchmark calls it for in-process runs too (same conditions). Returns what was done."""
+    _pin_blas()
+    malloc = _tune_malloc()
+    from ..solver import simulation  # noqa: F401
+    from . import figures  # noqa: F401
+
+    return {"pid": os.getpid(), "malloc_tuned": malloc}
+
+
+def _error_columns(res) -> dict[str, float]:
+    """The ``error_estimate.*`` summary columns of a Result (NaN without an estimate)."""
+    est = getattr(res, "error_estimate", None)
+    return {f"error_estimate.{k}": math.nan if est is None else float(getattr(est, k))
+            for k in ERROR_ESTIMATE_FIELDS}
+
+
 def run_case(scenario) -> dict[str, Any]:
     """Simulate one scenario (on a worker) and return its summary and arrays (plain numpy and
-    Python types). A solver failure gives ``status = "failed: ..."`` and NaN outputs.
-    ``"notes"``: warnings for the user (e.g. profile times after the contact that ended the
-    run), issued by :func:`run_sweep` in the main process."""
+    Python types, ~40 kB for a Fig. 4b case: what ``sweep.csv`` and ``sweep.nc`` need, not the
+    Result with its scenario and statistics). A solver failure gives ``status = "failed: ..."``
+    and NaN outputs. ``"notes"``: warnings for the user (e.g. profile times after the contact
+    that ended the run), issued by :func:`run_sweep` in the main process. ``"task_time"`` and
+    ``"task_cpu_time"``: wall and thread CPU time of the whole task in the process that ran it
+    (s; the per-case cost of ``benchmarks/bench_sweep_scaling.py``)."""
     from threadpoolctl import threadpool_limits
 
     from ..solver.simulation import simulate
     from ..solver.stepper import DrainageSolverError
     from .figures import OBSERVABLE_DEPTH
 
-    wall0 = time.perf_counter()
+    wall0, cpu0 = time.perf_counter(), time.thread_time()
     with threadpool_limits(limits=1, user_api="blas"):
         try:
             res = simulate(scenario, track_shape=True, min_dimple_depth=OBSERVABLE_DEPTH)
@@ -255,7 +330,9 @@ def run_case(scenario) -> dict[str, Any]:
             summary.update(status=f"failed: {' '.join(str(exc).split())}", shape_class="",
                            wall_time=time.perf_counter() - wall0, steps=0)
             return {"summary": summary, "series": None, "profiles": None,
-                    "worker_pid": os.getpid(), "notes": []}
+                    "worker_pid": os.getpid(), "notes": [],
+                    "task_time": time.perf_counter() - wall0,
+                    "task_cpu_time": time.thread_time() - cpu0}
     shapes = np.asarray(res.shape_classes or [], dtype=object)
     not_convex = np.nonzero(shapes != "convex")[0]
     i_min = int(np.argmin(res.minimum_gap)) if res.time.size else 0
@@ -270,6 +347,7 @@ def run_case(scenario) -> dict[str, Any]:
         "contact_time": math.nan if res.contact is None else float(res.contact.time),
         "wall_time": float(res.stats["wall_time"]),
         "steps": int(res.stats.get("steps", 0)),
+        **_error_columns(res),
     }
     series = {"time": res.time, **{k: getattr(res, k) for k in SERIES}}
     profiles = {
@@ -282,7 +360,36 @@ def run_case(scenario) -> dict[str, Any]:
     }
     unreached = res.unreached_profiles_message()
     return {"summary": summary, "series": series, "profiles": profiles,
-            "worker_pid": os.getpid(), "notes": [unreached] if unreached else []}
+            "worker_pid": os.getpid(), "notes": [unreached] if unreached else [],
+            "task_time": time.perf_counter() - wall0, "task_cpu_time": time.thread_time() - cpu0}
+
+
+def _elastic_group(scenario) -> tuple:
+    """What the elastic matrices of a case depend on besides its grid (coating model, nu,
+    delta): cases of one group share their pilot-grid matrices."""
+    c = scenario.coating
+    if c.model == "layered":
+        return (c.model, c.poisson_ratio, c.thickness)
+    return (c.model,)
+
+
+def submission_order(scenarios: Sequence[Any]) -> list[int]:
+    """Indices of ``scenarios`` in the order to submit them: round-robin over their elastic
+    groups (:func:`_elastic_group`, in order of first appearance), so that the cases running
+    at the same time on different workers need different matrices. A grid swept
+    thickness-major (the usual file order) would start its first cases, all of one coating,
+    together: with a cold disk cache each worker then builds the same pilot matrices at the
+    same time (0.1-0.25 s each for a 30 um coating). Interleaved, the first case of a group
+    builds them and writes them to disk, and the group's later cases load them. The order
+    within a group is the file order; outputs keep the file order whatever this is."""
+    groups: dict[tuple, list[int]] = {}
+    for i, scen in enumerate(scenarios):
+        groups.setdefault(_elastic_group(scen), []).append(i)
+    queues = list(groups.values())
+    order: list[int] = []
+    for rank in range(max((len(q) for q in queues), default=0)):
+        order += [q[rank] for q in queues if rank < len(q)]
+    return order
 
 
 # ------------------------------------------------------------------------------- the sweep
@@ -319,12 +426,25 @@ except ImportError:  # pragma: no cover - without dask the sweep cannot run anyw
 
 
 class PinBlasPlugin(_WorkerPluginBase):
-    """Dask worker plugin: pin BLAS to one thread when a worker starts (or joins later)."""
+    """Dask worker plugin: :func:`prepare_worker` (BLAS on one thread, malloc thresholds,
+    solver imported) when a worker starts or joins later, inside the worker process (the
+    thread-pool limits and the malloc thresholds are per process)."""
 
     name = "drainage-pin-blas"
 
     def setup(self, worker) -> None:
-        _pin_blas()
+        prepare_worker()
+
+
+#: Dask configuration of the local cluster's workers (set while it starts: the nanny copies
+#: it). ``MALLOC_TRIM_THRESHOLD_`` is not put into the workers' environment (nor into this
+#: process's, which the nanny otherwise updates): see :func:`_tune_malloc`. The statistical
+#: profiler (a thread walking the task's stack every 10 ms, for the dashboard, which a sweep
+#: does not start) is off.
+LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+    "distributed.worker.profile.enabled": False,
+}
 
 
 @contextlib.contextmanager
@@ -378,6 +498,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
     silenced)."""
     import logging
 
+    import dask
     from dask.distributed import Client, LocalCluster
 
     logging.getLogger("distributed").setLevel(logging.WARNING)
@@ -392,7 +513,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
         else:
             n = workers or os.cpu_count() or 1
             env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-            with _sigint_blocked():
+            with _sigint_blocked(), dask.config.set(LOCAL_CLUSTER_CONFIG):
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                        dashboard_address=None, env=env,
                                        silence_logs=logging.ERROR)
@@ -422,8 +543,11 @@ def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | N
         info = cl.scheduler_info()
         n_workers = len(info.get("workers", {}))
         t0 = time.perf_counter()
-        futures = cl.map(run_case, spec.scenarios, pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
+        order = submission_order(spec.scenarios)
+        futures = [cl.submit(run_case, spec.scenarios[i], pure=False,
+                             priority=len(order) - rank)  # higher runs first
+                   for rank, i in enumerate(order)]
+        index = {f.key: i for f, i in zip(futures, order, strict=True)}
         outputs: list[dict | None] = [None] * len(futures)
         disable = (not getattr(stream, "isatty", lambda: False)()) if progress is None \
             else not progress

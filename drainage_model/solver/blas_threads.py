@@ -1,7 +1,7 @@
 """Keep BLAS/LAPACK single-threaded for the solver's small dense algebra.
 
 On 2-core machines a threaded OpenBLAS made the N ~ 200 LU factorisations of the Newton matrix
-up to 45x slower (NUMERICS.md §2.2, measured). scipy may load its own OpenBLAS when
+up to 45x slower (measured). scipy may load its own OpenBLAS when
 ``scipy.linalg`` is first imported, so the limit is applied after that import. Set the
 environment variable ``DRAINAGE_BLAS_THREADS`` (e.g. to 2) to choose another count, or to
 ``0`` to leave the process's BLAS alone.

@@ -1,20 +1,22 @@
-"""A run's own error estimate: Richardson extrapolation against a companion run on the nested
-grid of every second node, plus the time-discretisation bound of the stepper's tolerance.
+"""A run's own error estimate: Richardson extrapolation in space *and* time against one
+companion run on the nested grid of every second node at four times the time tolerance.
 
-Space. The finite-volume Reynolds operator, the elastic quadrature and the force rule are all
-second order in the node spacing on a smooth grid map, so with ``h_N`` the fine and ``h_{N/2}``
-the companion solution at the shared nodes,
+The discretisation error of the gap behaves as
 
-.. math::  e_{space} \\approx \\frac{h_N - h_{N/2}}{2^2 - 1}
+.. math::  e \\approx a\\,\\Delta r^2 + b\\,\\mathrm{rtol}
 
-(Richardson 1911; Roache, *Verification and Validation in Computational Science and
-Engineering*, 1998, ch. 5). Both runs share the time tolerance, so their time errors largely
-cancel in the difference.
+(second order in the node spacing: the finite-volume Reynolds operator, the elastic quadrature
+and the force rule on a smooth grid map; first order in the tolerance: the global error of an
+error-per-step controlled BDF/NDF integrator, measured slope 0.97 per decade). A companion run
+with ``2 dr`` and ``4 rtol`` has the error ``4 a dr^2 + 4 b rtol = 4 e``, so at the shared nodes
 
-Time. The stepper controls the local error of the gap to ``rtol (h + h_s) + atol``; measured on
-the paper's scenes (benchmarks/work_precision.py) the global error of h in the contact zone
-stays within ``1.2-2.2 rtol (h + h_s)`` down to the ``atol`` floor, so the bound
-``TIME_ERROR_FACTOR (rtol (h + h_s) + atol)`` is added pointwise.
+.. math::  e_N \\approx \\frac{h_N - h_{N/2}}{4 - 1}
+
+estimates the *whole* error of the fine run, space and time together, without knowing how it
+splits (Richardson 1911; Roache, *Verification and Validation in Computational Science and
+Engineering*, 1998, ch. 5). Where the gap tolerance is held by ``atol`` instead of ``rtol``
+the time error does not scale; ``ATOL_FLOOR_FACTOR * atol`` is added for it (measured floor:
+0.2 atol).
 
 The contact zone is where ``h <= min h + 500 nm`` at that time (``ZONE_DEPTH``): the region an
 interferometer images and the paper's profiles show.
@@ -28,21 +30,18 @@ import numpy as np
 
 from .result import ErrorEstimate, Result
 
-__all__ = ["RICHARDSON_DIVISOR", "TIME_ERROR_FACTOR", "ZONE_DEPTH", "nodes_for",
-           "richardson_estimate", "time_error_bound"]
+__all__ = ["ATOL_FLOOR_FACTOR", "COMPANION_RTOL_FACTOR", "RICHARDSON_DIVISOR", "ZONE_DEPTH",
+           "nodes_for", "richardson_estimate"]
 
 #: The contact zone: h <= min h + ZONE_DEPTH (m).
 ZONE_DEPTH = 500e-9
-#: 2^p - 1 for the second-order space discretisation (p = 2) and a grid-spacing ratio of 2.
+#: The companion's time tolerance over the fine run's: the same factor 4 = 2^2 as the
+#: squared node spacing, so that one divisor serves space and time.
+COMPANION_RTOL_FACTOR = 4.0
+#: 4 - 1: the companion's error is four times the fine run's.
 RICHARDSON_DIVISOR = 3.0
-#: Global time error of h per unit of the local tolerance rtol (h + h_s) + atol (measured
-#: 1.2-2.2 on the paper's scenes for rtol >= 1e-5; see the module docstring).
-TIME_ERROR_FACTOR = 2.0
-
-
-def time_error_bound(h_plus_hs: np.ndarray | float, rtol: float, atol: float):
-    """Bound of the time-discretisation error of the gap (m) at film thickness ``h + h_s``."""
-    return TIME_ERROR_FACTOR * (rtol * np.maximum(h_plus_hs, 0.0) + atol)
+#: The time error that does not scale with rtol (the atol floor), in units of atol.
+ATOL_FLOOR_FACTOR = 2.0
 
 
 def _shared_nodes(r_fine: np.ndarray, r_coarse: np.ndarray) -> np.ndarray:
@@ -55,9 +54,10 @@ def _shared_nodes(r_fine: np.ndarray, r_coarse: np.ndarray) -> np.ndarray:
 
 
 def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
-                        r_coarse: np.ndarray, rtol: float, atol: float, shifted_plane: float,
-                        accuracy: float) -> ErrorEstimate:
-    """Estimated largest errors of the fine run, from the companion run on a nested grid.
+                        r_coarse: np.ndarray, atol: float, accuracy: float,
+                        rtol: float = 0.0, companion_rtol: float = 0.0) -> ErrorEstimate:
+    """Estimated largest errors of the fine run, from the companion run on a nested grid at
+    ``COMPANION_RTOL_FACTOR`` times its tolerance.
 
     Both results must carry their nodal gaps (``run_protocol(..., keep_gaps=True)``); the
     comparison uses the times both runs reached (a contact ends a run early).
@@ -67,42 +67,34 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
     common, i_f, i_c = np.intersect1d(tf, tc, return_indices=True)
     if common.size == 0:
         raise ValueError("the fine and the companion run share no output time")
+    floor = ATOL_FLOOR_FACTOR * atol
     Hf = fine.extra["gaps"][i_f]  # (times, N+1)
-    Hc = coarse.extra["gaps"][i_c]
     on_shared = Hf[:, idx]
-    space = np.abs(on_shared - Hc) / RICHARDSON_DIVISOR
-    time = time_error_bound(on_shared + shifted_plane, rtol, atol)
+    err = np.abs(on_shared - coarse.extra["gaps"][i_c]) / RICHARDSON_DIVISOR + floor
     zone = on_shared <= Hf.min(axis=1, keepdims=True) + ZONE_DEPTH
-    total = np.where(zone, space + time, 0.0)
-    k, j = np.unravel_index(int(np.argmax(total)), total.shape)
-    profile = float(total[k, j])
+    profile = float(np.max(np.where(zone, err, 0.0)))
 
     # scalar series at the output times both runs have
-    t_out, o_f, o_c = np.intersect1d(fine.time, coarse.time, return_indices=True)
-    h0f, h0c = fine.central_gap[o_f], coarse.central_gap[o_c]
-    central = float(np.max(np.abs(h0f - h0c) / RICHARDSON_DIVISOR
-                           + time_error_bound(h0f + shifted_plane, rtol, atol)))
-    hmf, hmc = fine.minimum_gap[o_f], coarse.minimum_gap[o_c]
-    minimum = float(np.max(np.abs(hmf - hmc) / RICHARDSON_DIVISOR
-                           + time_error_bound(hmf + shifted_plane, rtol, atol)))
-    Ff, Fc = fine.hydrodynamic_force[o_f], coarse.hydrodynamic_force[o_c]
+    _, o_f, o_c = np.intersect1d(fine.time, coarse.time, return_indices=True)
+
+    def series(name: str) -> float:
+        a, b = getattr(fine, name)[o_f], getattr(coarse, name)[o_c]
+        return float(np.max(np.abs(a - b))) / RICHARDSON_DIVISOR if a.size else 0.0
+
     f_max = float(np.max(np.abs(fine.hydrodynamic_force))) if fine.time.size else 0.0
-    if f_max > 0:
-        force = float(np.max(np.abs(Ff - Fc)) / RICHARDSON_DIVISOR / f_max
-                      + TIME_ERROR_FACTOR * max(rtol, 1e-6))
-    else:
-        force = 0.0
-    return ErrorEstimate(central_gap=central, minimum_gap=minimum, profile=profile,
-                         force=force, space=float(space[k, j]), time=float(time[k, j]),
-                         accuracy=float(accuracy), met=bool(profile <= accuracy),
-                         method="richardson", companion_nodes=int(r_coarse.size))
+    force = series("hydrodynamic_force") / f_max if f_max > 0 else 0.0
+    return ErrorEstimate(central_gap=series("central_gap") + floor,
+                         minimum_gap=series("minimum_gap") + floor, profile=profile,
+                         force=force, accuracy=float(accuracy), met=bool(profile <= accuracy),
+                         method="richardson", companion_nodes=int(r_coarse.size),
+                         rtol=float(rtol), companion_rtol=float(companion_rtol))
 
 
-def nodes_for(space_error: float, panels: int, target: float, *, lo: int, hi: int) -> int:
-    """Even panel count at which a second-order space error ``space_error`` (measured with
+def nodes_for(error: float, panels: int, target: float, *, lo: int, hi: int) -> int:
+    """Even panel count at which an error ``error`` of a second-order scheme (measured with
     ``panels`` panels) drops to ``target``, clamped to ``[lo, hi]``."""
-    if not (space_error > 0 and math.isfinite(space_error)):
+    if not (error > 0 and math.isfinite(error)):
         return lo
-    n = panels * math.sqrt(space_error / target)
+    n = panels * math.sqrt(error / target)
     n = int(math.ceil(n / 2.0)) * 2
     return max(lo, min(hi, n))

@@ -1,20 +1,23 @@
 """How a run's grid and time tolerance are chosen from ``numerics.accuracy`` (issue 12).
 
 The target is the largest error of h(r, t) over the contact zone (h <= min h + 500 nm) at
-every output and profile time. It is split between space (``SPACE_SHARE``) and time:
+every output and profile time, space and time together. The error behaves as
+``a dr^2 + b rtol`` (:mod:`.error_estimate`), so a *pilot pair* -- the scenario run on 40
+panels at rtol 1e-3 and on 20 panels at 4e-3, ~30 ms -- measures the error ``e_p`` of the
+first by Richardson extrapolation, and reducing both terms by the same factor
+``f = e_p / target`` (panels x sqrt(f), rtol / f) aims the run at the target with the pilot's
+own balance of space and time. The pilot also gives the largest radius of the contact zone
+over the run, the region that a :func:`~drainage_model.physics.radial_grid.zone_grid` keeps
+uniform.
 
-* time: ``rtol`` such that the time-error bound
-  ``TIME_ERROR_FACTOR (rtol (h + h_s) + atol)`` (:mod:`.error_estimate`) stays within the time
-  share for the thickest film of the zone, ``h0 + h_s + 500 nm``;
-* space: a :func:`~drainage_model.physics.radial_grid.zone_grid` (near-uniform over the
-  contact zone, geometric beyond) whose node count comes from a *pilot pair*: the scenario run
-  on 40 and 20 panels at a loose tolerance, which gives the zone's radius (the largest over the
-  run) and a Richardson estimate of the space error; the error of a second-order scheme then
-  scales as ``(panels)^-2``.
+The companion of the error estimate is the nested grid of every second node at four times the
+tolerance; a run that misses the target is repeated with twice the panels at a quarter of the
+tolerance, so that it and the run before form the next pair (:func:`refined_plan`).
 
 Explicit ``numerics.radial_nodes`` / ``numerics.rtol`` override the choice (the grid is then
-the classic :func:`default_grid`). The plan depends only on the scenario, so that a solver
-rebuilt from the same scenario (an FMU, a sweep worker) gets the same grid bit for bit.
+the classic :func:`default_grid`, and an automatic rtol comes from :func:`rtol_for`). The plan
+depends only on the scenario, so that a solver rebuilt from the same scenario (an FMU, a sweep
+worker) gets the same grid bit for bit.
 """
 
 from __future__ import annotations
@@ -28,46 +31,55 @@ import numpy as np
 
 from ..physics.radial_grid import RadialGrid, stretched_grid, zone_grid
 from .error_estimate import (
-    TIME_ERROR_FACTOR,
+    COMPANION_RTOL_FACTOR,
     ZONE_DEPTH,
     nodes_for,
     richardson_estimate,
 )
 from .protocol_run import run_protocol
 
-__all__ = ["NumericsPlan", "companion_grid", "default_grid", "plan_numerics", "rtol_for"]
+__all__ = ["NumericsPlan", "companion_grid", "default_grid", "plan_numerics", "refined_plan",
+           "rtol_for"]
 
-#: Share of the accuracy budget given to the space error (the rest goes to time).
-SPACE_SHARE = 0.75
-#: The node count is aimed at this fraction of the space share (Richardson's estimate of a
-#: pre-asymptotic pilot is +-20 %; a miss costs a refinement run).
-AIM = 0.85
-#: Pilot pair: panels of the finer pilot grid (its companion has half) and its tolerance.
+#: The run is aimed at this fraction of the accuracy (the pilot's prediction is good to
+#: ~+-20 %; a miss costs a refinement run).
+AIM = 0.65
+#: Pilot pair: panels and tolerance of the finer pilot run (the other has half the panels and
+#: COMPANION_RTOL_FACTOR times the tolerance).
 PILOT_PANELS = 40
 PILOT_RTOL = 1e-3
+#: Output times of a pilot run (its zone radius is the largest over them).
+PILOT_OUTPUTS = 48
 #: Bounds of the automatic panel count (nodes = panels + 1).
 MIN_AUTO_PANELS, MAX_AUTO_PANELS = 40, 1600
 #: Fraction of the panels inside the zone radius, and the zone radius over the largest
 #: contact-zone radius the pilot saw.
 ZONE_FRACTION = 0.7
 ZONE_MARGIN = 1.05
-#: Bounds of the automatic rtol.
-MIN_AUTO_RTOL, MAX_AUTO_RTOL = 1e-9, 1e-3
+#: Bounds of the automatic rtol (the companion runs at COMPANION_RTOL_FACTOR times it).
+MIN_AUTO_RTOL, MAX_AUTO_RTOL = 1e-10, 1e-3
+#: Time error per unit rtol relative to the thickest film of the contact zone: measured
+#: 0.04-0.14 on the paper's scenes (benchmarks/work_precision.py), so 0.3 keeps a margin. Only
+#: for an automatic rtol with an explicit grid; the pilot sets it otherwise.
+TIME_ERROR_PER_RTOL = 0.3
+#: Share of the accuracy that an automatic rtol of an explicit grid may spend.
+TIME_SHARE = 0.25
 
 
 @dataclass(frozen=True, eq=False)
 class NumericsPlan:
-    """The grid and time tolerance a run uses, and why (SI)."""
+    """The grid and time tolerance a run uses, its companion, and why (SI)."""
 
     grid: RadialGrid
     rtol: float
-    #: the nested grid of every second node, for the Richardson estimate
+    #: the nested grid of every second node and its tolerance, for the Richardson estimate
     companion: RadialGrid
+    companion_rtol: float
     #: how the grid was chosen: "accuracy" (pilot pair) or "explicit" (radial_nodes given)
     origin: str
     zone_radius: float | None = None
-    #: the space error the pilot pair predicts on ``grid`` (m), None for explicit grids
-    predicted_space_error: float | None = None
+    #: the error the pilot pair predicts for the run (m), None for explicit grids
+    predicted_error: float | None = None
     pilot_wall_time: float = 0.0
 
 
@@ -99,19 +111,15 @@ def companion_grid(grid: RadialGrid) -> RadialGrid:
 
 
 def rtol_for(scenario) -> float:
-    """The time tolerance: explicit ``numerics.rtol``, or the one whose time-error bound on
-    the thickest film of the contact zone is the time share of the accuracy."""
+    """The time tolerance of an explicit grid: explicit ``numerics.rtol``, or the one whose
+    time error (``TIME_ERROR_PER_RTOL`` rtol times the thickest film of the contact zone,
+    ``h0 + h_s + 500 nm``) is ``TIME_SHARE`` of the accuracy."""
     nm = scenario.numerics
     if nm.rtol is not None:
         return nm.rtol
-    budget = (1.0 - SPACE_SHARE) * nm.accuracy / TIME_ERROR_FACTOR - nm.atol
     thickest = scenario.apparatus.initial_gap + scenario.fluid.shifted_plane + ZONE_DEPTH
-    rtol = budget / thickest if budget > 0 else MIN_AUTO_RTOL
+    rtol = TIME_SHARE * nm.accuracy / (TIME_ERROR_PER_RTOL * thickest)
     return float(min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, rtol)))
-
-
-#: Output times of a pilot run (its zone radius is the largest over them).
-PILOT_OUTPUTS = 48
 
 
 def _pilot_scenario(scenario):
@@ -130,6 +138,14 @@ def _zone_radius(result, r: np.ndarray) -> float:
     return float(np.max(np.where(zone, r[None, :], 0.0)))
 
 
+def _explicit(scenario) -> NumericsPlan:
+    grid = default_grid(scenario)
+    rtol = rtol_for(scenario)
+    return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
+                        companion_rtol=min(0.1, COMPANION_RTOL_FACTOR * rtol),
+                        origin="explicit")
+
+
 def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
     """Choose the grid and the time tolerance for ``scenario`` (module doc).
 
@@ -140,57 +156,54 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
     import time as _time
 
     nm = scenario.numerics
-    rtol = rtol_for(scenario)
     if nm.radial_nodes is not None:
-        grid = default_grid(scenario)
-        return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
-                            origin="explicit")
+        return _explicit(scenario)
     r_max = scenario.outer_radius
     R = scenario.geometry.sphere_radius
     # first guess of the zone: the undeformed paraboloid's, widened by the flattening
     zone0 = min(1.4 * math.sqrt(2.0 * R * ZONE_DEPTH), ZONE_FRACTION * r_max)
     wall0 = _time.perf_counter()
     pilot = _pilot_scenario(scenario)
-    zone = zone0
-    space = None
+    zone, error = zone0, None
+    pilot_rtol = PILOT_RTOL if nm.rtol is None else max(nm.rtol, PILOT_RTOL)
     try:
-        grids = [zone_grid(r_max, n, zone0, ZONE_FRACTION)
-                 for n in (PILOT_PANELS, PILOT_PANELS // 2)]
-        runs = []
-        for g in grids:
-            t0 = _time.perf_counter()
-            sol = make_solver(pilot, grid=g, rtol=PILOT_RTOL)
-            runs.append(run_protocol(pilot, sol, wall0=t0, setup_time=0.0, keep_gaps=True))
+        pair = ((PILOT_PANELS, pilot_rtol),
+                (PILOT_PANELS // 2, COMPANION_RTOL_FACTOR * pilot_rtol))
+        grids, runs = [], []
+        for panels, rtol in pair:
+            g = zone_grid(r_max, panels, zone0, ZONE_FRACTION)
+            sol = make_solver(pilot, grid=g, rtol=rtol)
+            runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True))
+            grids.append(g)
         est = richardson_estimate(runs[0], runs[1], r_fine=grids[0].r, r_coarse=grids[1].r,
-                                  rtol=0.0, atol=0.0, shifted_plane=scenario.fluid.shifted_plane,
-                                  accuracy=nm.accuracy)
-        space = est.space if est.space > 0 else est.profile
+                                  atol=0.0, accuracy=nm.accuracy)
+        error = est.profile
         zone = max(_zone_radius(runs[0], grids[0].r), 0.5 * zone0)
         zone = min(ZONE_MARGIN * zone, ZONE_FRACTION * r_max)
     except Exception:  # noqa: BLE001  a pilot that fails (contact at once, ...) plans blind
-        space = None
-    target = AIM * SPACE_SHARE * nm.accuracy
-    if space is None:
-        panels = 200
-        predicted = None
+        error = None
+    target = AIM * nm.accuracy
+    if error is None:
+        panels, rtol, predicted = 200, rtol_for(scenario), None
     else:
-        panels = nodes_for(space, PILOT_PANELS, target, lo=MIN_AUTO_PANELS, hi=MAX_AUTO_PANELS)
-        predicted = space * (PILOT_PANELS / panels) ** 2
+        panels = nodes_for(error, PILOT_PANELS, target, lo=MIN_AUTO_PANELS, hi=MAX_AUTO_PANELS)
+        factor = (panels / PILOT_PANELS) ** 2  # both error terms shrink by this factor
+        rtol = nm.rtol if nm.rtol is not None else float(
+            min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, pilot_rtol / factor)))
+        predicted = error / factor
     grid = zone_grid(r_max, panels, zone, ZONE_FRACTION)
-    return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid), origin="accuracy",
-                        zone_radius=zone, predicted_space_error=predicted,
+    return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
+                        companion_rtol=min(0.1, COMPANION_RTOL_FACTOR * rtol),
+                        origin="accuracy", zone_radius=zone, predicted_error=predicted,
                         pilot_wall_time=_time.perf_counter() - wall0)
 
 
-def refined_plan(plan: NumericsPlan, space_error: float, accuracy: float) -> NumericsPlan:
-    """The next grid after a run whose measured space error missed the target: at least
-    twice the panels, so that the run just made becomes the new companion (nested)."""
-    panels = plan.grid.n_nodes - 1
-    want = nodes_for(space_error, panels, AIM * SPACE_SHARE * accuracy,
-                     lo=2 * panels, hi=max(2 * panels, MAX_AUTO_PANELS))
-    # keep the grids nested: a multiple of the old panel count
-    want = panels * max(2, int(math.ceil(want / panels)))
-    r_max = plan.grid.outer_radius
-    grid = zone_grid(r_max, want, plan.zone_radius, ZONE_FRACTION)
-    comp = plan.grid if want == 2 * panels else companion_grid(grid)
-    return dc.replace(plan, grid=grid, companion=comp, predicted_space_error=None)
+def refined_plan(plan: NumericsPlan, rtol_explicit: bool = False) -> NumericsPlan:
+    """The next run after one that missed the target: twice the panels and a quarter of the
+    tolerance (unless the user fixed it), so that the run just made is its companion (every
+    second node, COMPANION_RTOL_FACTOR times the tolerance) and the error drops by ~4."""
+    panels = 2 * (plan.grid.n_nodes - 1)
+    grid = zone_grid(plan.grid.outer_radius, panels, plan.zone_radius, ZONE_FRACTION)
+    rtol = plan.rtol if rtol_explicit else max(MIN_AUTO_RTOL, plan.rtol / COMPANION_RTOL_FACTOR)
+    return dc.replace(plan, grid=grid, rtol=rtol, companion=plan.grid,
+                      companion_rtol=plan.rtol, predicted_error=None)

@@ -4,7 +4,7 @@ What the paper does: ``r < 0.1 R`` discretised into 500 evenly spaced points wit
 ``r_max``; fixed time step ``dt_hat = 0.00667`` in units of ``h0/V``; at every step the gap
 ``h(r)`` is first estimated from the previous steps, then "iterated from Equations 2, 3 and 6
 until the maximum error between calculated h(r) and estimated h(r) is less than 0.01 nm".
-The Frechette-lab MATLAB code (mtan13/elastohydrodynamic_matlab, NUMERICS.md §2.1) extrapolates
+The Frechette-lab MATLAB code (GitHub mtan13/elastohydrodynamic_matlab) extrapolates
 the guess linearly, ``h_g = 2 h^n - h^{n-1}``, and mixes ``90 % old / 10 % new`` with an
 adaptive ratio (more damping when the iterate oscillates, less after 50 quiet iterations),
 up to 10^4 iterations per step.
@@ -44,7 +44,7 @@ only:
   iteration matrix, ``K L^{-1} A/dt``, has real eigenvalues in ``[-lambda, 0]`` with
   ``lambda`` ~ 3e3 at the end of Fig. 4b (measured), so any fixed or adaptive
   under-relaxation needs ``omega < 2/(1 + lambda)`` and ~``1/omega`` iterations per decade of
-  the slow modes: this is the cost the paper's method pays (NUMERICS.md §2.3); measured on
+  the slow modes: this is the cost the paper's method pays; measured on
   Fig. 4b, 500 nodes: 35 898 iterations in 566 steps (max 340 per step). Where a step
   exceeds ``max_iter`` it is accepted unconverged and counted in
   ``stats["unconverged_steps"]`` (as the MATLAB code stops iterating at 10^4). Cost per

@@ -49,22 +49,25 @@ class ContactEvent:
 
 @dataclass(frozen=True)
 class ErrorEstimate:
-    """A run's own error estimate (SI; see :mod:`drainage_model.solver.error_estimate`):
-    largest estimated errors of the central gap, the minimum gap and the profile h(r, t) over
-    the contact zone (m), of the force (relative), the space and time parts at the profile
-    maximum (m), the ``accuracy`` asked for (m), whether it was ``met``, the ``method``
-    (``"richardson"``, ``"exact_rigid_ode"``) and the companion grid's node count."""
+    """A run's own error estimate (SI; see :mod:`drainage_model.solver.error_estimate`), space
+    and time discretisation together: the largest estimated errors of ``central_gap``,
+    ``minimum_gap`` (over every output time) and of the ``profile`` h(r, t) at the grid nodes
+    of the contact zone (h <= min h + 500 nm) at every output and profile time (m); of the
+    ``force``, relative to the largest |force| of the run; the ``accuracy`` asked for (m) and
+    whether it was ``met`` (``profile <= accuracy``); the ``method`` (``"richardson"``: a
+    companion run on every second node at ``companion_rtol``; ``"exact_rigid_ode"``: the rigid
+    shortcut), the companion's node count and the two time tolerances."""
 
     central_gap: float
     minimum_gap: float
     profile: float
     force: float
-    space: float
-    time: float
     accuracy: float
     met: bool
     method: str
     companion_nodes: int | None = None
+    rtol: float | None = None
+    companion_rtol: float | None = None
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,7 @@
 """Scalar-ODE shortcut for a rigid (or negligibly deformed) wall, and its error bound.
 
 For a rigid wall the gap is ``h = D(t) + r^2/2R`` and Reynolds (eq. 2) integrates in closed
-form with ``p(r_max) = 0`` (VERIFICATION.md §3.1, :mod:`drainage_model.physics.rigid_reference`):
+form with ``p(r_max) = 0`` (:mod:`drainage_model.physics.rigid_reference`):
 
 .. math::  F = 6\\pi\\eta R^2 (-\\dot D)\\, g(D),\\qquad
            g = \\frac{\\Lambda^2}{H_0 (H_0+\\Lambda)^2},\\quad H_0 = D + h_s,\\quad
@@ -28,8 +28,11 @@ What it differs from the full solver by (:func:`rigid_shortcut_error_terms`):
    solution on the scenario's grid, obtained by integrating the perturbed ODE (first order in
    ``e_g``, tabulated on the trajectory).
 2. **Elastic deformation neglected** (soft coatings): the first-order small-deformation law
-   (VERIFICATION.md §3.2) with the actual ``D(t)``, ``Ddot``, ``Dddot`` of the rigid trajectory
-   and the half-space constants, which bound a bonded layer of the same ``E*, nu``
+   (the rigid pressure ``p0 = 3 eta R (-Ddot)/h(r)^2`` deforms the wall by ``u = K p0``
+   and the force is expanded to first order in ``u``: the small-deformation limit of Davis,
+   Serayssol & Hinch, J. Fluid Mech. 163 (1986); constants checked by full runs in
+   tests/solver/test_small_deformation.py) with the actual ``D(t)``, ``Ddot``, ``Dddot`` of the
+   rigid trajectory and the half-space constants, which bound a bonded layer of the same ``E*, nu``
    (``0 <= X(xi delta) <= 1``: the layer is stiffer than the half-space at every wavenumber):
 
    * central deformation ``u(0) = (3 pi/sqrt 2) eta (-Ddot) R^{3/2} / (E* H0^{3/2})``

@@ -4,18 +4,20 @@ scheme, or the rigid scalar shortcut), meets ``numerics.accuracy`` and returns a
 
 Accuracy (issue 12): the grid and time tolerance come from
 :func:`~drainage_model.solver.numerics_plan.plan_numerics`; a companion run on the nested grid
-of every second node gives the Richardson estimate (:mod:`.error_estimate`). When an automatic
-grid misses the target, the run is repeated on a grid with at least twice the panels (the run
-just made becomes the companion), at most ``MAX_REFINEMENTS`` times; the estimate of the
-result returned says whether the target was met.
+of every second node at four times the tolerance gives the Richardson estimate of the whole
+error, space and time (:mod:`.error_estimate`). When an automatic plan misses the target, the
+run is repeated with twice the panels and a quarter of the tolerance (the run just made
+becomes the companion), at most ``MAX_REFINEMENTS`` times; the estimate of the result returned
+says whether the target was met.
 """
 
 from __future__ import annotations
 
+import dataclasses as dc
 import time as _time
 from collections.abc import Callable
 
-from .error_estimate import richardson_estimate, time_error_bound
+from .error_estimate import COMPANION_RTOL_FACTOR, richardson_estimate
 from .numerics_plan import MAX_AUTO_PANELS, refined_plan
 from .protocol_run import run_protocol
 from .result import ErrorEstimate, Profile, Result, output_times
@@ -31,7 +33,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
              track_shape: bool = False, solver: DrainageSolver | None = None,
              min_dimple_depth: float = 1e-12, method: str = "ndf",
              shortcuts: bool | None = None, error_estimate: bool = True,
-             **method_options) -> Result:
+             keep_gaps: bool = False, **method_options) -> Result:
     """Run ``scenario`` (a :class:`~drainage_model.scenario.parameters.Scenario`) and return a
     Result.
 
@@ -45,7 +47,9 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     automatic numerics (``numerics.radial_nodes`` none) runs as the exact scalar ODE of
     drainage_model.solver.rigid_shortcut (the continuum limit, no space error);
     ``shortcuts=True`` asks for it with explicit numerics too, ``shortcuts=False`` never uses
-    it. A caller-supplied ``solver`` is integrated as it is (no estimate).
+    it. A caller-supplied ``solver`` is integrated as it is (no estimate). ``keep_gaps=True``
+    keeps the nodal gaps of every output and profile time in ``result.extra["gaps"]`` (with
+    ``extra["gap_times"]`` and the nodes ``extra["gap_r"]``), for error measurements.
     """
     if method == "picard":
         from .picard_scheme import simulate_picard
@@ -70,33 +74,39 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     plan = sol.plan
     setup_time = _time.perf_counter() - wall0
     opts = dict(track_shape=track_shape, min_dimple_depth=min_dimple_depth,
-                keep_gaps=error_estimate)
+                keep_gaps=error_estimate or keep_gaps)
     res = run_protocol(scenario, sol, wall0=wall0, setup_time=setup_time, progress=progress,
                        **opts)
     if not error_estimate:
+        if keep_gaps:
+            res.extra["gap_r"] = sol.grid.r.copy()
         return res
-    fine_grid = sol.grid
-    comp = _run(scenario, plan.companion, plan.rtol, opts)
-    est = _estimate(scenario, res, comp, fine_grid, plan.companion, plan.rtol)
+    fine_grid, fine_rtol = sol.grid, sol.rtol
+    comp = _run(scenario, plan.companion, plan.companion_rtol, opts)
+    est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
     refinements = 0
     while (not est.met and plan.origin == "accuracy" and refinements < MAX_REFINEMENTS
            and fine_grid.n_nodes - 1 < MAX_AUTO_PANELS):
-        plan = refined_plan(plan, est.space, nm.accuracy)
+        plan = refined_plan(plan, rtol_explicit=nm.rtol is not None)
         refinements += 1
-        if plan.companion is fine_grid:
-            comp = res
-        else:
-            comp = _run(scenario, plan.companion, plan.rtol, opts)
+        if plan.companion is fine_grid and plan.companion_rtol == fine_rtol:
+            comp = res  # the run just made is the new companion
+        else:  # an explicit rtol: the companion needs its own, larger tolerance
+            plan = dc.replace(plan, companion_rtol=COMPANION_RTOL_FACTOR * plan.rtol)
+            comp = _run(scenario, plan.companion, plan.companion_rtol, opts)
         res = _run(scenario, plan.grid, plan.rtol, opts, progress=progress)
-        fine_grid = plan.grid
-        est = _estimate(scenario, res, comp, fine_grid, plan.companion, plan.rtol)
-    for r in (res, comp):
+        fine_grid, fine_rtol = plan.grid, plan.rtol
+        est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
+    if keep_gaps:
+        res.extra["gap_r"] = fine_grid.r.copy()
+    for r in (comp,) if keep_gaps else (res, comp):
         r.extra.pop("gaps", None)
         r.extra.pop("gap_times", None)
     res.error_estimate = est
     res.stats.update(wall_time=_time.perf_counter() - wall0, setup_time=setup_time,
-                     rtol=plan.rtol, radial_nodes=fine_grid.n_nodes,
-                     companion_nodes=plan.companion.n_nodes, accuracy_refinements=refinements,
+                     rtol=fine_rtol, radial_nodes=fine_grid.n_nodes,
+                     companion_nodes=plan.companion.n_nodes,
+                     companion_rtol=plan.companion_rtol, accuracy_refinements=refinements,
                      pilot_wall_time=plan.pilot_wall_time, grid_origin=plan.origin)
     return res
 
@@ -108,11 +118,11 @@ def _run(scenario, grid, rtol, opts, progress=None) -> Result:
                         progress=progress, **opts)
 
 
-def _estimate(scenario, fine: Result, comp: Result, grid, comp_grid, rtol) -> ErrorEstimate:
+def _estimate(scenario, fine: Result, comp: Result, grid, plan, rtol) -> ErrorEstimate:
     nm = scenario.numerics
-    return richardson_estimate(fine, comp, r_fine=grid.r, r_coarse=comp_grid.r, rtol=rtol,
-                               atol=nm.atol, shifted_plane=scenario.fluid.shifted_plane,
-                               accuracy=nm.accuracy)
+    return richardson_estimate(fine, comp, r_fine=grid.r, r_coarse=plan.companion.r,
+                               atol=nm.atol, accuracy=nm.accuracy, rtol=rtol,
+                               companion_rtol=plan.companion_rtol)
 
 
 def _rigid(scenario, track_shape: bool) -> Result:
@@ -122,12 +132,11 @@ def _rigid(scenario, track_shape: bool) -> Result:
     res = simulate_rigid_scalar(scenario, track_shape=track_shape)
     nm = scenario.numerics
     hs = scenario.fluid.shifted_plane
-    if res.time.size:
-        gap = float(time_error_bound(float(res.central_gap.max()) + hs, _ODE_RTOL, 0.0))
-    else:
-        gap = 0.0
+    # LSODA's global error at rtol 1e-12, bounded as 2 rtol (h + h_s): no space error
+    gap = 2.0 * _ODE_RTOL * (float(res.central_gap.max()) + hs) if res.time.size else 0.0
     res.error_estimate = ErrorEstimate(
-        central_gap=gap, minimum_gap=gap, profile=gap, force=2 * _ODE_RTOL, space=0.0,
-        time=gap, accuracy=nm.accuracy, met=gap <= nm.accuracy, method="exact_rigid_ode")
+        central_gap=gap, minimum_gap=gap, profile=gap, force=2 * _ODE_RTOL,
+        accuracy=nm.accuracy, met=gap <= nm.accuracy, method="exact_rigid_ode",
+        rtol=_ODE_RTOL)
     return res
 

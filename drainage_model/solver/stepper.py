@@ -1,7 +1,7 @@
 """The stepping solver of the drainage model: one object the CLI, the FMUs and the benchmarks drive.
 
 Model (Wang & Frechette 2018, SI units). Unknowns: the nodal pressures ``p`` (``p = 0`` at
-``r_max``). The gap is a *forward* map of ``p`` (NUMERICS.md §2.2 item 1; the elastic matrix is
+``r_max``). The gap is a *forward* map of ``p`` (the elastic matrix is
 applied, never inverted):
 
 .. math::  h = h_0 - X_m(t) + \\frac{W^T p}{k} + \\frac{r^2}{2R} + K p
@@ -16,7 +16,7 @@ finite-volume form ``A_i dh_i/dt = (L(h) p)_i`` becomes the index-1 DAE with con
 Time integration: variable-order (1-5), variable-step NDF/BDF (Shampine & Reichelt 1997, the
 ode15s family) with the constant, possibly singular mass matrix ``C`` and full Newton on the dense
 Jacobian ``J = A^{-1}(L + (\\partial L/\\partial h \\, p) C)`` (LU reused across steps while Newton
-converges; NUMERICS.md §2.2 items 3-4). The local error is controlled on the gap,
+converges). The local error is controlled on the gap,
 ``|err h_i| <= atol + rtol (h_i + h_s)`` in the max norm, since ``err h = C err p``, and on the
 pressure, ``|err p_i| <= max(rtol, 1e-6) max(max |p|, peak |p| so far, 3 eta R V/(h0 + h_s)^2)``,
 which keeps the force controlled where the gap barely feels the pressure (``C p << rtol h``).
@@ -272,7 +272,8 @@ class DrainageSolver:
         Used by the error test, the order selection and Newton's convergence test."""
         if Ce is None:
             Ce = self.C_full @ e
-        return max(float(np.max(np.abs(Ce) / h_scale)), float(np.max(np.abs(e))) / p_scale)
+        # ndarray methods, not np.max/np.abs wrappers: this runs ~10 times per step
+        return max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e).max()) / p_scale)
 
     # ------------------------------------------------------------------ discontinuities
     def _restart(self) -> None:
@@ -345,13 +346,13 @@ class DrainageSolver:
             # iteration matrix near a closed film: both are a failed iteration, never an error.
             with np.errstate(all="ignore"):
                 f = self._rhs(t_new, y, h)
-                if not np.all(np.isfinite(f)):
+                if not np.isfinite(f).all():
                     break
                 dy = _lu_solve(self._LU, c * f - Cpsi - Cd[:self.n])
                 if c != self._c_LU:
                     dy *= 2.0 / (1.0 + self._c_LU / c)
                 Cdy_full = self.C_full @ dy
-            if not np.all(np.isfinite(Cdy_full)):
+            if not np.isfinite(Cdy_full).all():
                 break
             dy_norm = self._error_norm(dy, scale, p_scale, Cdy_full)
             rate = None if dy_norm_old is None else dy_norm / dy_norm_old
@@ -369,7 +370,7 @@ class DrainageSolver:
                 break
             dy_norm_old = dy_norm
         self.stats["newton_iterations"] += k + 1
-        if converged and np.min(h) + self.hs <= 0:
+        if converged and h.min() + self.hs <= 0:
             converged = False
         return converged, k + 1, y, d, h, Cd
 
@@ -397,7 +398,7 @@ class DrainageSolver:
                 h_abs = new_h
                 t_new = t_bound
             h = t_new - t
-            y_pred = np.sum(D[:order + 1], axis=0)
+            y_pred = D[:order + 1].sum(axis=0)
             h_pred = self.gap(t_new, y_pred)
             scale = self._h_scale(h_pred)
             psi = D[1:order + 1].T @ bt.GAMMA[1:order + 1] / bt.ALPHA[order]
@@ -413,7 +414,7 @@ class DrainageSolver:
                     self.stats["lu_decompositions"] += 1
                 converged, n_iter, y_new, d, h_new, Cd = self._newton(
                     t_new, y_pred, h_pred, c, psi, scale,
-                    self._p_scale(float(np.max(np.abs(y_pred)))))
+                    self._p_scale(float(np.abs(y_pred).max())))
                 if not converged:
                     if self._jac_current or not self._fresh_jacobian(t_new, y_pred):
                         break
@@ -427,7 +428,7 @@ class DrainageSolver:
                 continue
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             scale = self._h_scale(h_new)
-            p_max = float(np.max(np.abs(y_new)))
+            p_max = float(np.abs(y_new).max())
             p_scale = self._p_scale(p_max)
             err_const = bt.ERROR_CONST[order]
             err_norm = self._error_norm(err_const * d, scale, p_scale, err_const * Cd)

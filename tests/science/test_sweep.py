@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
+import sys
 import textwrap
 from pathlib import Path
 
@@ -346,3 +347,116 @@ def test_ctrl_c_during_a_sweep_prints_one_line(tmp_path):
     assert proc.returncode == 130, stderr
     assert stderr == "drainage: interrupted\n"
     assert not out.exists()
+
+
+# ---------------------------------------------------------------- issue 13 item 7: scaling
+def test_sweep_csv_has_the_error_estimate_columns(tmp_path):
+    """``sweep.csv`` gains ``error_estimate.{central_gap,minimum_gap,profile,force}`` (SI;
+    force relative to max |F|): the run's own estimate, NaN for a failed case."""
+    from drainage_model.scenario.toml_io import scenario_from_flat
+    from drainage_model.science.figures import OBSERVABLE_DEPTH
+    from drainage_model.science.sweep import SUMMARY_UNITS, SweepResult, SweepSpec
+    from drainage_model.solver.simulation import simulate
+
+    ok = scenario_from_flat({**SMALL, "name": "ok"})
+    bad = scenario_from_flat({**SMALL, "name": "bad", "numerics.max_steps": 3})
+    spec = SweepSpec("est", Scenario.default(), [ok, bad], [{}, {}], [])
+    outs = [run_case(ok), run_case(bad)]
+    est = simulate(ok, track_shape=True, min_dimple_depth=OBSERVABLE_DEPTH).error_estimate
+    columns = [f"error_estimate.{k}" for k in ("central_gap", "minimum_gap", "profile", "force")]
+    assert list(SUMMARY_COLUMNS[-4:]) == columns
+    assert [SUMMARY_UNITS[c] for c in columns] == ["m", "m", "m", ""]
+    table = write_table(SweepResult(spec, outs, workers=1, compute_time=1.0, total_time=1.0),
+                        tmp_path / "sweep.csv")
+    lines = table.read_text().splitlines()
+    assert "error_estimate.central_gap [m]" in lines[1]
+    assert "error_estimate.force" not in lines[1]  # dimensionless: no unit
+    rows = list(csv.DictReader(line for line in lines if not line.startswith("#")))
+    for col, want in zip(columns, (est.central_gap, est.minimum_gap, est.profile, est.force),
+                         strict=True):
+        assert float(rows[0][col]) == want
+        assert math.isnan(float(rows[1][col]))
+    assert 0 < est.central_gap < 1e-6 and 0 <= est.force < 1  # plausible SI / relative values
+
+
+def _plain(value) -> bool:
+    """Only builtins and numpy arrays of numbers (what pickles small and fast)."""
+    if isinstance(value, dict):
+        return all(isinstance(k, str) and _plain(v) for k, v in value.items())
+    if isinstance(value, (list, tuple)):
+        return all(_plain(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return value.dtype.kind in "fiu"
+    return value is None or isinstance(value, (bool, int, float, str))
+
+
+def test_task_result_is_small_and_plain():
+    """A task sends back plain numbers and arrays (no Result, scenario or statistics): a
+    Fig. 4b-sized case pickles to well under 100 kB."""
+    import pickle
+
+    spec = load_sweep(ROOT / "examples" / "sweep_thickness.toml")
+    out = run_case(spec.scenarios[4])
+    assert out["summary"]["status"] == "ok" and _plain(out)
+    assert len(pickle.dumps(out)) < 100_000
+    assert 0 < out["task_cpu_time"] and out["summary"]["wall_time"] <= out["task_time"]
+
+
+def test_submission_order_interleaves_coatings():
+    """Cases sharing an elastic matrix do not start together; outputs keep file order."""
+    from drainage_model.science.sweep import submission_order
+
+    spec = load_sweep(ROOT / "examples" / "sweep_thickness.toml")  # 4 thicknesses x 3 planes
+    order = submission_order(spec.scenarios)
+    assert order == [0, 3, 6, 9, 1, 4, 7, 10, 2, 5, 8, 11]
+    thick = [spec.scenarios[i].coating.thickness for i in order]
+    assert len(set(thick[:4])) == 4
+    hs = sweep_from_dict({"cases": [{"coating.model": "half_space"}, {}],
+                          "grid": {"fluid.shifted_plane": ["0 nm", "35 nm"]}})
+    assert submission_order(hs.scenarios) == [0, 2, 1, 3]
+    assert submission_order([]) == []
+
+
+def _page_faults_of_large_temporaries() -> int:
+    """Minor page faults of this thread while it allocates, fills and frees 200 arrays of
+    300 kB (a 200-node Jacobian): ~15 000 when every one is a fresh mmap, ~0 otherwise."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_THREAD).ru_minflt
+    for _ in range(200):
+        np.ones(300_000 // 8).sum()
+    return resource.getrusage(resource.RUSAGE_THREAD).ru_minflt - before
+
+
+def _worker_state() -> dict:
+    import os
+
+    import dask
+    from threadpoolctl import threadpool_info
+
+    return {"blas": [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"],
+            "trim_env": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+            "profile": dask.config.get("distributed.worker.profile.enabled"),
+            "faults": _page_faults_of_large_temporaries()}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc malloc (Linux)")
+def test_a_worker_runs_like_an_ordinary_process(monkeypatch):
+    """Inside a task on a local-cluster worker: BLAS on one thread, no
+    ``MALLOC_TRIM_THRESHOLD_`` from the nanny, no statistical profiler, and large numpy
+    temporaries reuse heap memory instead of faulting in fresh pages each time (before: ~16x
+    the page faults of an ordinary process and a case 1.5x slower in a worker)."""
+    import os
+
+    from drainage_model.science.sweep import PinBlasPlugin, _tune_malloc
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    with dask_client(workers=1) as client:
+        client.register_plugin(PinBlasPlugin(), name=PinBlasPlugin.name)
+        state = client.submit(_worker_state, pure=False).result()
+    assert state["blas"] and all(t == 1 for t in state["blas"]), state
+    assert state["trim_env"] is None and "MALLOC_TRIM_THRESHOLD_" not in os.environ
+    assert state["profile"] is False
+    assert state["faults"] < 2_000, state
+    # a worker started elsewhere (--scheduler) with the nanny's variable is fixed at run time
+    assert _tune_malloc() is True

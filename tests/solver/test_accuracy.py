@@ -113,17 +113,20 @@ def test_plan_is_deterministic_and_nested(runs):
     again = plan_numerics(with_accuracy(CASE, 0.15e-9), DrainageSolver)
     assert np.array_equal(plan.grid.r, again.grid.r) and plan.rtol == again.rtol
     assert np.array_equal(plan.companion.r, plan.grid.r[::2])
-    finer = refined_plan(plan, space_error=4 * plan.predicted_space_error, accuracy=0.15e-9)
+    assert plan.companion_rtol == 4 * plan.rtol
+    finer = refined_plan(plan)
     assert finer.grid.n_nodes - 1 == 2 * (plan.grid.n_nodes - 1)
-    assert finer.companion is plan.grid  # the run just made is the new companion
+    assert finer.rtol == plan.rtol / 4
+    # the run just made is the new companion: every second node, four times the tolerance
+    assert finer.companion is plan.grid and finer.companion_rtol == plan.rtol
     assert np.array_equal(finer.grid.r[::2], plan.grid.r)
 
 
-def test_rtol_balances_the_time_share():
-    s = with_accuracy(CASE, 1e-10)
+def test_rtol_of_an_explicit_grid_balances_the_time_share():
+    s = dc.replace(CASE, numerics=dc.replace(CASE.numerics, radial_nodes=101, accuracy=1e-10))
     h_thick = s.apparatus.initial_gap + s.fluid.shifted_plane + ZONE_DEPTH
-    # 2 (rtol h + atol) = (1 - 0.75) accuracy at the thickest film of the zone
-    assert 2 * (rtol_for(s) * h_thick + s.numerics.atol) == pytest.approx(0.25e-10, rel=1e-12)
+    # 0.3 rtol h_thick = 0.25 accuracy
+    assert 0.3 * rtol_for(s) * h_thick == pytest.approx(0.25e-10, rel=1e-12)
     explicit = dc.replace(s, numerics=dc.replace(s.numerics, rtol=3e-7))
     assert rtol_for(explicit) == 3e-7
 

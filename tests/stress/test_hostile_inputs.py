@@ -6,9 +6,9 @@ listed there by test name, not repeated here.
 
 Doors: the Python API (dataclasses, :class:`DrainageSolver`), scenario files through the CLI
 (``drainage run``/``show``, in-process like tests/test_cli.py), the SoftContactDrainage FMU
-(parameters, inputs, ``fmi2SetupExperiment``/``fmi2DoStep``; errors arrive as logged
-messages and ``fmi2Discard``, pythonfmu cannot return ``fmi2Error``) and SSP archives
-(``drainage cosim``).
+(parameters, inputs, ``fmi2SetupExperiment``/``fmi2DoStep``; errors are logged, printed on
+stderr and returned as ``fmi2Fatal`` -- pythonfmu 0.7 cannot return ``fmi2Error``, see
+drainage_model/cosim/fmi_support.py) and SSP archives (``drainage cosim``).
 """
 
 from __future__ import annotations
@@ -264,13 +264,14 @@ FMU_PARAMETER_CASES = [
 @pytest.mark.fmu
 @pytest.mark.parametrize(("params", "message"), [c[1:] for c in FMU_PARAMETER_CASES],
                          ids=[c[0] for c in FMU_PARAMETER_CASES])
-def test_fmu_hostile_parameter_is_named_and_refuses_steps(fmu_slave, params, message):
-    s = fmu_slave().start({**FMU_COARSE, **params})
+def test_fmu_hostile_parameter_is_named_and_refuses_steps(fmu_slave, params, message, capfd):
+    s = fmu_slave()
+    # fmi2Fatal from exitInitializationMode (it used to be logged with fmi2OK, then
+    # fmi2Discard on every step): the host stops there, and the message is on stderr too
+    assert s.start_status({**FMU_COARSE, **params}) == 4
     errors = s.errors()
     assert errors and message in errors[0], errors
-    assert math.isnan(s.get("central_gap"))
-    assert s.step_status(0.0, 0.5) == 2  # fmi2Discard, message logged again
-    assert message in s.errors()[-1]
+    assert message in capfd.readouterr().err
 
 
 @pytest.mark.fmu
@@ -281,23 +282,24 @@ def test_fmu_fixed_parameter_change_after_initialisation(fmu_slave, name, value)
     assert s.step_status(0.0, 0.5) == 0
     s.set(**{name: value})
     assert s.errors() and f"'{name}' has variability 'fixed'" in s.errors()[0]
-    assert s.step_status(0.5, 0.5) == 2
+    assert s.step_status(0.5, 0.5) == 4  # fmi2Fatal at the next step
 
 
 @pytest.mark.fmu
 def test_fmu_non_finite_start_time(fmu_slave):
     s = fmu_slave()
+    from fmu_helpers import call_status  # on sys.path through the fmu_slave fixture
+
     s.fmu.setupExperiment(startTime=NAN)
     s.fmu.enterInitializationMode()
-    s.fmu.exitInitializationMode()
+    assert call_status(s.fmu.exitInitializationMode) == 4  # fmi2Fatal
     assert s.errors() and "start time nan is not finite" in s.errors()[0]
-    assert s.step_status(0.0, 0.5) == 2
 
 
 @pytest.mark.fmu
 def test_fmu_step_budget_is_a_logged_error(fmu_slave):
     s = fmu_slave().start({**FMU_COARSE, "numerics.max_steps": 3})
-    assert s.step_status(0.0, 0.5) == 2
+    assert s.step_status(0.0, 0.5) == 4  # a failed step is fmi2Fatal
     assert "numerics.max_steps = 3 reached at t = " in s.errors()[0]
 
 
@@ -306,7 +308,7 @@ def test_fmu_huge_communication_step_is_bounded(fmu_slave):
     """doStep(0, 1e300) on a retraction: no contact ends it, the step budget does."""
     s = fmu_slave().start({**FMU_COARSE, "numerics.max_steps": 200},
                           {"drive_velocity": -62e-9})
-    assert s.step_status(0.0, 1e300) == 2
+    assert s.step_status(0.0, 1e300) == 4
     assert "numerics.max_steps = 200 reached" in s.errors()[0]
 
 

@@ -668,3 +668,49 @@ def test_cantilever_spring(slave):
     s.fmu.doStep(1.0, 1.0)
     s.set(hydrodynamic_force=0.0)
     assert s.get("stop_request") and s.get("deflection") == 0.0
+
+
+_TWO_FMUS_SCRIPT = """
+import sys
+import fmpy
+motor = fmpy.simulate_fmu(sys.argv[1], stop_time=2.0, output_interval=1.0)
+contact = fmpy.simulate_fmu(sys.argv[2], stop_time=2.0, output_interval=1.0,
+                            start_values={"numerics.radial_nodes": 60})
+print("ROWS", len(motor), len(contact), bool((contact["central_gap"] > 0).all()))
+"""
+
+
+def test_two_fmus_one_after_the_other_in_one_process(fmus, tmp_path):
+    """fmpy deletes each FMU's folder after simulate_fmu: the second FMU must not use the
+    drainage_model/pythonfmu packages the first loaded from there (it failed with "No module
+    named drainage_model.scenario.toml_io" / "Failed to instantiate model")."""
+    proc = _run_script(tmp_path, _TWO_FMUS_SCRIPT, fmus["DriveMotor"],
+                       fmus["SoftContactDrainage"])
+    assert proc.returncode == 0, (proc.returncode, proc.stderr)
+    assert "ROWS 3 3 True" in proc.stdout.splitlines(), proc.stdout
+
+
+def test_accuracy_driven_fmu_equals_the_direct_solver_and_rolls_back(slave):
+    """numerics.accuracy (radial_nodes = rtol = 0: chosen from it): the FMU plans the same
+    grid and tolerance as the direct solver (pilot pair at initialisation), integrates bit for
+    bit like it, and a saved state restores bit-identically."""
+    from drainage_model.cosim.fmi_support import drainage_scenario
+    from drainage_model.solver.numerics_plan import plan_numerics
+    from drainage_model.solver.stepper import DrainageSolver
+
+    params = {"numerics.accuracy": 0.3e-9}
+    plan = plan_numerics(drainage_scenario(drainage_values(params), 62e-9), DrainageSolver)
+    s = slave("SoftContactDrainage", "accurate").start(params)
+    times = communication_points(0.0, 30.0, 0.5)
+    ref = DirectDrainage(drainage_values(params)).run(times)
+    assert ref["central_gap"].size == times.size
+    got = [_run_steps(s, 0.0, 0.5, 40)]  # to 20 s
+    state = s.fmu.getFMUstate()
+    first = _run_steps(s, 20.0, 0.5, 20)
+    s.fmu.setFMUstate(state)
+    again = _run_steps(s, 20.0, 0.5, 20)
+    assert again == first
+    gaps = [row[0] for row in got[0] + first]
+    assert gaps == [float(g) for g in ref["central_gap"][1:]]  # bit for bit
+    assert plan.grid.n_nodes < 200 and plan.origin == "accuracy"
+    assert not s.errors()

@@ -1,0 +1,178 @@
+"""Accuracy on request (issue 12): does every run meet ``numerics.accuracy``, is its own error
+estimate honest, and what does it cost?
+
+Run:  python benchmarks/accuracy.py [--accuracies 0.1,0.02] [--scenes fig4b_hs35,thin_11um]
+                                    [--repeat 3] [--picard] [--cli]
+
+For each scene of benchmarks/work_precision.py and each accuracy it runs ``simulate`` (pilot
+pair, fine run, companion, refinement if needed) and measures against a converged reference
+of our own: Richardson extrapolation of runs on the same zone-grid map (the plan's zone radius)
+with 800 and 1600 panels at rtol 1e-10, interpolated onto the run's nodes with a cubic spline.
+Reported per run: nodes, rtol, wall time (warm: elastic matrices cached; cold: caches off),
+the estimate and the measured error of the contact-zone profile, h(0) and h_min, and the
+honesty ratios (measured / estimate must be <= 1.5; estimate / measured <= 10 where the
+measured error exceeds 1e-3 nm).
+
+``--picard``: Fig. 4b (h_s = 35 nm) at accuracy 0.05 nm against the paper's own scheme
+(``method="picard"``, its default 500 nodes and dt) in the same process, warm and cold.
+``--cli``: ``drainage run`` end to end (process start to exit), median of 5, warm disk cache.
+
+Timing: BLAS pinned to one thread; the machine is small and may be shared: ratios are
+measured side by side in one process.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import dataclasses as dc  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import scipy.linalg  # noqa: E402,F401  (load scipy's BLAS before limiting it)
+from scipy.interpolate import CubicSpline  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
+
+threadpool_limits(limits=1, user_api="blas")
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from work_precision import cold_accuracy_run as cold  # noqa: E402
+from work_precision import scenes  # noqa: E402
+
+from drainage_model.physics.radial_grid import zone_grid  # noqa: E402
+from drainage_model.solver.error_estimate import ZONE_DEPTH  # noqa: E402
+from drainage_model.solver.numerics_plan import ZONE_FRACTION, plan_numerics  # noqa: E402
+from drainage_model.solver.protocol_run import run_protocol  # noqa: E402
+from drainage_model.solver.simulation import simulate  # noqa: E402
+from drainage_model.solver.stepper import DrainageSolver  # noqa: E402
+
+REF_PANELS = (800, 1600)
+
+
+def with_accuracy(s, accuracy):
+    return dc.replace(s, numerics=dc.replace(s.numerics, accuracy=accuracy))
+
+
+def reference(s, zone_radius):
+    """Richardson extrapolation (order 2) of 800/1600-panel zone grids at rtol 1e-10."""
+    runs = []
+    for n in REF_PANELS:
+        g = zone_grid(s.outer_radius, n, zone_radius, ZONE_FRACTION)
+        sol = DrainageSolver(s, grid=g, rtol=1e-10)
+        res = run_protocol(s, sol, wall0=time.perf_counter(), setup_time=0.0, keep_gaps=True)
+        runs.append((g.r, res.extra["gap_times"], res.extra["gaps"]))
+    (r1, t1, H1), (r2, t2, H2) = runs
+    assert np.array_equal(r2[::2], r1)
+    t, i1, i2 = np.intersect1d(t1, t2, return_indices=True)  # a contact may end one earlier
+    return r1, t, H2[i2][:, ::2] + (H2[i2][:, ::2] - H1[i1]) / 3.0
+
+
+def measured(res, ref):
+    """Max errors (m) of the run against the reference over their common times."""
+    r_ref, t_ref, H_ref = ref
+    t, H, r = res.extra["gap_times"], res.extra["gaps"], res.extra["gap_r"]
+    common, i, j = np.intersect1d(t, t_ref, return_indices=True)
+    e_prof = e0 = emin = 0.0
+    for a, b in zip(i, j, strict=True):
+        h_ref = CubicSpline(r_ref, H_ref[b])(r)
+        zone = h_ref <= H_ref[b].min() + ZONE_DEPTH
+        err = np.abs(H[a] - h_ref)
+        e_prof = max(e_prof, float(np.max(err[zone])))
+        e0 = max(e0, float(err[0]))
+        emin = max(emin, abs(float(H[a].min() - H_ref[b].min())))
+    return e_prof, e0, emin
+
+
+def timed(s, repeat):
+    walls, res = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = simulate(s, keep_gaps=True)
+        walls.append(time.perf_counter() - t0)
+    return min(walls), res
+
+
+def honesty(meas, est):
+    over = meas / est if est > 0 else float("inf")
+    under = est / meas if meas > 1e-12 else float("nan")
+    ok = over <= 1.5 and (meas <= 1e-12 or under <= 10)
+    return over, under, ok
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--accuracies", default="0.1,0.02", help="nm, comma-separated")
+    ap.add_argument("--scenes", default=None, help="comma-separated names (default: all six)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--picard", action="store_true")
+    ap.add_argument("--cli", action="store_true")
+    args = ap.parse_args(argv)
+    accs = [float(a) * 1e-9 for a in args.accuracies.split(",")]
+    table = scenes()
+    names = args.scenes.split(",") if args.scenes else list(table)
+    print(f"# python {sys.version.split()[0]}, numpy {np.__version__}, "
+          f"load average {os.getloadavg()[0]:.2f}")
+    print("scene            acc[nm] nodes  rtol     warm[s] cold[s] | profile est/meas [nm]"
+          "  h0 est/meas        hmin est/meas      | ok")
+    all_ok = True
+    for name in names:
+        s0 = table[name]
+        plan = plan_numerics(with_accuracy(s0, min(accs)), DrainageSolver)
+        t0 = time.perf_counter()
+        ref = reference(s0, plan.zone_radius)
+        ref_wall = time.perf_counter() - t0
+        for acc in accs:
+            s = with_accuracy(s0, acc)
+            cold_wall = cold(s)
+            warm, res = timed(s, args.repeat)
+            est = res.error_estimate
+            e_prof, e0, emin = measured(res, ref)
+            rows = [honesty(e_prof, est.profile), honesty(e0, est.central_gap),
+                    honesty(emin, est.minimum_gap)]
+            ok = all(r[2] for r in rows) and e_prof <= acc
+            all_ok &= ok
+            print(f"{name:16s} {acc * 1e9:6.3f} {res.stats['radial_nodes']:5d} "
+                  f"{res.stats['rtol']:.2e} {warm:7.3f} {cold_wall:7.3f} | "
+                  f"{est.profile * 1e9:.4f}/{e_prof * 1e9:.4f}  "
+                  f"{est.central_gap * 1e9:.4f}/{e0 * 1e9:.4f}  "
+                  f"{est.minimum_gap * 1e9:.4f}/{emin * 1e9:.4f} | "
+                  f"{'ok' if ok else 'MISS'} (refined {res.stats['accuracy_refinements']}x,"
+                  f" ref {ref_wall:.0f} s)", flush=True)
+    if args.picard:
+        s = with_accuracy(table["fig4b_hs35"], 0.05e-9)
+        ours_cold = cold(s)
+        ours, res = timed(s, args.repeat)
+        t0 = time.perf_counter()
+        pic = simulate(s, method="picard")
+        pic_wall = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        simulate(s, method="picard")
+        pic_warm = time.perf_counter() - t0
+        print(f"picard (500 nodes, paper dt): {pic_wall:.2f} s cold, {pic_warm:.2f} s warm; "
+              f"ours at 0.05 nm: {ours:.3f} s warm, {ours_cold:.3f} s cold -> "
+              f"{pic_warm / ours:.0f}x warm, {pic_wall / ours_cold:.0f}x cold; "
+              f"our h(0) estimate {res.error_estimate.central_gap * 1e9:.4f} nm, picard "
+              f"steps {pic.stats.get('steps')}")
+    if args.cli:
+        walls = []
+        for _ in range(6):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "drainage_model.cli", "run", "-q"], check=True)
+            walls.append(time.perf_counter() - t0)
+        print(f"drainage run end to end: median of 5 (after 1 warm-up) "
+              f"{statistics.median(walls[1:]):.3f} s; all: "
+              + ", ".join(f"{w:.3f}" for w in walls))
+    return 0 if all_ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
