@@ -38,7 +38,6 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402,F401  (load scipy's BLAS before limiting it)
-from scipy.interpolate import CubicSpline  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 threadpool_limits(limits=1, user_api="blas")
@@ -46,50 +45,17 @@ threadpool_limits(limits=1, user_api="blas")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from work_precision import cold_accuracy_run as cold  # noqa: E402
+from work_precision import measured_errors as measured  # noqa: E402
 from work_precision import scenes  # noqa: E402
+from work_precision import zone_reference as reference  # noqa: E402
 
-from drainage_model.physics.radial_grid import zone_grid  # noqa: E402
-from drainage_model.solver.error_estimate import ZONE_DEPTH  # noqa: E402
-from drainage_model.solver.numerics_plan import ZONE_FRACTION, plan_numerics  # noqa: E402
-from drainage_model.solver.protocol_run import run_protocol  # noqa: E402
+from drainage_model.solver.numerics_plan import plan_numerics  # noqa: E402
 from drainage_model.solver.simulation import simulate  # noqa: E402
 from drainage_model.solver.stepper import DrainageSolver  # noqa: E402
-
-REF_PANELS = (800, 1600)
 
 
 def with_accuracy(s, accuracy):
     return dc.replace(s, numerics=dc.replace(s.numerics, accuracy=accuracy))
-
-
-def reference(s, zone_radius):
-    """Richardson extrapolation (order 2) of 800/1600-panel zone grids at rtol 1e-10."""
-    runs = []
-    for n in REF_PANELS:
-        g = zone_grid(s.outer_radius, n, zone_radius, ZONE_FRACTION)
-        sol = DrainageSolver(s, grid=g, rtol=1e-10)
-        res = run_protocol(s, sol, wall0=time.perf_counter(), setup_time=0.0, keep_gaps=True)
-        runs.append((g.r, res.extra["gap_times"], res.extra["gaps"]))
-    (r1, t1, H1), (r2, t2, H2) = runs
-    assert np.array_equal(r2[::2], r1)
-    t, i1, i2 = np.intersect1d(t1, t2, return_indices=True)  # a contact may end one earlier
-    return r1, t, H2[i2][:, ::2] + (H2[i2][:, ::2] - H1[i1]) / 3.0
-
-
-def measured(res, ref):
-    """Max errors (m) of the run against the reference over their common times."""
-    r_ref, t_ref, H_ref = ref
-    t, H, r = res.extra["gap_times"], res.extra["gaps"], res.extra["gap_r"]
-    common, i, j = np.intersect1d(t, t_ref, return_indices=True)
-    e_prof = e0 = emin = 0.0
-    for a, b in zip(i, j, strict=True):
-        h_ref = CubicSpline(r_ref, H_ref[b])(r)
-        zone = h_ref <= H_ref[b].min() + ZONE_DEPTH
-        err = np.abs(H[a] - h_ref)
-        e_prof = max(e_prof, float(np.max(err[zone])))
-        e0 = max(e0, float(err[0]))
-        emin = max(emin, abs(float(H[a].min() - H_ref[b].min())))
-    return e_prof, e0, emin
 
 
 def timed(s, repeat):

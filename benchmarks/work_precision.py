@@ -48,14 +48,19 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402  (load scipy's BLAS before limiting it)
+from scipy.interpolate import CubicSpline  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 threadpool_limits(limits=1, user_api="blas")
 
 from drainage_model.physics import elastic_cache as ec  # noqa: E402
 from drainage_model.physics.elastic_operator import elastic_matrix_for  # noqa: E402
+from drainage_model.physics.radial_grid import zone_grid  # noqa: E402
 from drainage_model.scenario.parameters import Scenario  # noqa: E402
+from drainage_model.solver.error_estimate import ZONE_DEPTH  # noqa: E402
+from drainage_model.solver.numerics_plan import ZONE_FRACTION, plan_numerics  # noqa: E402
 from drainage_model.solver.picard_scheme import PAPER_DT_HAT, simulate_picard  # noqa: E402
+from drainage_model.solver.protocol_run import run_protocol  # noqa: E402
 from drainage_model.solver.simulation import simulate  # noqa: E402
 from drainage_model.solver.stepper import DrainageSolver, default_grid  # noqa: E402
 
@@ -95,14 +100,23 @@ def with_numerics(s: Scenario, **kw) -> Scenario:
 
 # ------------------------------------------------------------------ runs
 def build_time(s: Scenario, repeat: int) -> float:
-    """Cold elastic-matrix build on the default grid (min over repeats; cache cleared)."""
+    """Cold elastic-matrix build on the default grid (min over repeats; in-process cache
+    cleared and the disk cache off)."""
     g = default_grid(s)
     best = math.inf
-    for _ in range(repeat):
-        ec.clear_cache()
-        t0 = time.perf_counter()
-        elastic_matrix_for(s, g)
-        best = min(best, time.perf_counter() - t0)
+    old_env = os.environ.get("DRAINAGE_CACHE_DIR")
+    os.environ["DRAINAGE_CACHE_DIR"] = "off"
+    try:
+        for _ in range(repeat):
+            ec.clear_cache()
+            t0 = time.perf_counter()
+            elastic_matrix_for(s, g)
+            best = min(best, time.perf_counter() - t0)
+    finally:
+        if old_env is None:
+            os.environ.pop("DRAINAGE_CACHE_DIR", None)
+        else:
+            os.environ["DRAINAGE_CACHE_DIR"] = old_env
     return best
 
 
@@ -129,7 +143,7 @@ def run_ndf(s: Scenario):
     t0 = time.perf_counter()
     g = default_grid(s)
     K = elastic_matrix_for(s, g)
-    res = simulate(s, solver=DrainageSolver(s, grid=g, elastic_matrix=K))
+    res = simulate(s, solver=DrainageSolver(s, grid=g, elastic_matrix=K), keep_gaps=True)
     return time.perf_counter() - t0, res
 
 
@@ -191,6 +205,48 @@ def reference(s: Scenario, quick: bool) -> dict:
                 order=float(np.log2(
                     np.max(np.abs(col(n1, "central_gap") - col(n0, "central_gap")))
                     / np.max(np.abs(col(n2, "central_gap") - col(n1, "central_gap"))))))
+
+
+REF_PANELS = (800, 1600)
+
+
+def zone_reference(s, zone_radius=None):
+    """Converged contact-zone profiles: Richardson extrapolation (order 2) of 800/1600-panel
+    zone grids at rtol 1e-10 (the zone radius of the scenario's plan unless given); returns
+    ``(r, t, H)`` with ``H[k]`` the gap at the 801 nodes ``r`` at time ``t[k]``."""
+    if zone_radius is None:
+        zone_radius = plan_numerics(with_numerics(s, accuracy=0.02e-9),
+                                    DrainageSolver).zone_radius
+    runs = []
+    for n in REF_PANELS:
+        g = zone_grid(s.outer_radius, n, zone_radius, ZONE_FRACTION)
+        sol = DrainageSolver(s, grid=g, rtol=1e-10)
+        res = run_protocol(s, sol, wall0=time.perf_counter(), setup_time=0.0, keep_gaps=True)
+        runs.append((g.r, res.extra["gap_times"], res.extra["gaps"]))
+    (r1, t1, H1), (r2, t2, H2) = runs
+    assert np.array_equal(r2[::2], r1)
+    t, i1, i2 = np.intersect1d(t1, t2, return_indices=True)  # a contact may end one earlier
+    return r1, t, H2[i2][:, ::2] + (H2[i2][:, ::2] - H1[i1]) / 3.0
+
+
+def measured_errors(res, ref):
+    """Max errors (m) of the run against the reference over their common times."""
+    r_ref, t_ref, H_ref = ref
+    t, H, r = res.extra["gap_times"], res.extra["gaps"], res.extra["gap_r"]
+    common, i, j = np.intersect1d(t, t_ref, return_indices=True)
+    e_prof = e0 = emin = 0.0
+    for a, b in zip(i, j, strict=True):
+        h_ref = CubicSpline(r_ref, H_ref[b])(r)
+        zone = h_ref <= H_ref[b].min() + ZONE_DEPTH
+        err = np.abs(H[a] - h_ref)
+        e_prof = max(e_prof, float(np.max(err[zone])))
+        e0 = max(e0, float(err[0]))
+        emin = max(emin, abs(float(H[a].min() - H_ref[b].min())))
+    return e_prof, e0, emin
+
+def profile_error(res, ref_zone) -> float:
+    """Largest error (m) of the run's contact-zone profile against :func:`zone_reference`."""
+    return measured_errors(res, ref_zone)[0]
 
 
 # ------------------------------------------------------------------ report pieces
@@ -265,15 +321,17 @@ def plot(path: Path, data: dict) -> None:
     import matplotlib.pyplot as plt
 
     names = list(data)
-    ncols = 4
-    nrows = math.ceil(2 * len(names) / ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.5 * nrows), squeeze=False)
+    panels = (("eh", "max |central gap error| [nm]", 1e9),
+              ("ef", "max |force error| / max F", 1.0),
+              ("ep", "max |contact-zone profile error| [nm]", 1e9))
+    ncols = len(panels)
+    nrows = len(names)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.4 * nrows), squeeze=False)
     colors = {100: "tab:blue", 200: "tab:green", 400: "tab:purple"}
     for i, name in enumerate(names):
         d = data[name]
-        for j, (key, label, scale) in enumerate((("eh", "max |central gap error| [nm]", 1e9),
-                                                 ("ef", "max |force error| / max F", 1.0))):
-            ax = axes[(2 * i + j) // ncols][(2 * i + j) % ncols]
+        for j, (key, label, scale) in enumerate(panels):
+            ax = axes[i][j]
             for n in sorted({r["n"] for r in d["ndf"]}):
                 rows = sorted((r for r in d["ndf"] if r["n"] == n), key=lambda r: -r["rtol"])
                 x = [r[key] * scale for r in rows]
@@ -300,8 +358,9 @@ def plot(path: Path, data: dict) -> None:
                 ax.plot(p[key] * scale, p["wall"], mk, color="tab:red" if mk == "s"
                         else "tab:orange", ms=7,
                         label=f"paper ({p['relaxation']}, dt^={p['dt_hat']:.3g})")
-            ax.axvline(d["ref"]["est_h" if key == "eh" else "est_F"] * scale, color="0.6",
-                       ls=":", lw=1)
+            if key != "ep":
+                ax.axvline(d["ref"]["est_h" if key == "eh" else "est_F"] * scale, color="0.6",
+                           ls=":", lw=1)
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xlabel(label)
@@ -310,12 +369,10 @@ def plot(path: Path, data: dict) -> None:
             ax.grid(True, which="both", alpha=0.3)
             if i == 0 and j == 0:
                 ax.legend(fontsize=6, loc="best")
-    for k in range(2 * len(names), nrows * ncols):
-        axes[k // ncols][k % ncols].axis("off")
-    fig.suptitle("Work-precision: adaptive NDF on fixed grids (circles), accuracy-driven runs "
-                 "with their error estimate (stars), the paper's fixed-step Picard "
+    fig.suptitle("Work-precision: adaptive NDF on fixed sinh grids (circles), accuracy-driven "
+                 "runs incl. pilot and companion (stars),\nthe paper's fixed-step Picard "
                  "(squares/diamonds); dotted: reference accuracy", fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.985))
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
 
@@ -343,6 +400,7 @@ def main(argv=None) -> None:
         s0 = all_scenes[name]
         print(f"\n=== {name} (to {s0.protocol.end_time:g} s) ===", flush=True)
         ref = reference(s0, quick)
+        ref_zone = zone_reference(s0)
         print(f"reference: {ref['nodes'][1]}/{ref['nodes'][2]} nodes, rtol 1e-10, Richardson; "
               f"observed order {ref['order']:.2f}; est. error h {ref['est_h'] * 1e9:.2e} nm, "
               f"F {ref['est_F']:.1e} (finest grid alone: {ref['est_h_fine'] * 1e9:.2e} nm); "
@@ -360,7 +418,7 @@ def main(argv=None) -> None:
                   f"{dh * 1e9:.1e} nm, max |dF|/max F {dF:.1e}", flush=True)
         rows = []
         print(f"{'N':>5} {'rtol':>7} {'cold [s]':>9} {'warm [s]':>9} {'steps':>6} "
-              f"{'LU':>4} {'err h [nm]':>11} {'err F':>9}"
+              f"{'LU':>4} {'err h [nm]':>11} {'err F':>9} {'profile [nm]':>11}"
               + (f" {'t_c [ms]':>9}" if ref["tc"] is not None else ""))
         for n in nodes:
             build = build_time(with_numerics(s0, radial_nodes=n), repeat)
@@ -368,14 +426,15 @@ def main(argv=None) -> None:
                 s = with_numerics(s0, radial_nodes=n, rtol=rtol, atol=min(1e-12, rtol * 1e-8))
                 warm, res = timed_ndf(s, repeat)
                 eh, ef = errors(res, ref)
+                ep = profile_error(res, ref_zone)
                 rows.append(dict(n=n, rtol=rtol, warm=warm, cold=warm + build, build=build,
-                                 eh=eh, ef=ef, steps=res.stats["steps"],
+                                 eh=eh, ef=ef, ep=ep, steps=res.stats["steps"],
                                  lu=res.stats["lu_decompositions"]))
                 tc = "" if res.contact is None or ref["tc"] is None else \
                     f" {abs(res.contact.time - ref['tc']) * 1e3:9.2f}"
                 print(f"{n:5d} {rtol:7.0e} {warm + build:9.3f} {warm:9.3f} "
                       f"{res.stats['steps']:6d} {res.stats['lu_decompositions']:4d} "
-                      f"{eh * 1e9:11.4f} {ef:9.2e}{tc}", flush=True)
+                      f"{eh * 1e9:11.4f} {ef:9.2e} {ep * 1e9:11.4f}{tc}", flush=True)
         pic = []
         variants = [("coupled", PAPER_DT_HAT)] if quick else [("adaptive", PAPER_DT_HAT),
                                                              ("coupled", PAPER_DT_HAT)]
@@ -386,19 +445,21 @@ def main(argv=None) -> None:
             for _ in range(1 if quick or dt_hat != PAPER_DT_HAT else 2):
                 ec.clear_cache()
                 t0 = time.perf_counter()
-                res = simulate_picard(s0, relaxation=relaxation, dt_hat=dt_hat)
+                res = simulate_picard(s0, relaxation=relaxation, dt_hat=dt_hat, keep_gaps=True)
                 wall = min(wall, time.perf_counter() - t0)
             eh, ef = errors(res, ref)
+            ep = profile_error(res, ref_zone)
             st = res.stats
             tc = "" if res.contact is None or ref["tc"] is None else \
                 f", contact time error {abs(res.contact.time - ref['tc']) * 1e3:.1f} ms"
-            pic.append(dict(relaxation=relaxation, dt_hat=dt_hat, wall=wall, eh=eh, ef=ef,
+            pic.append(dict(relaxation=relaxation, dt_hat=dt_hat, wall=wall, eh=eh, ef=ef, ep=ep,
                             steps=st["steps"], iterations=st["iterations"],
                             max_it=st["max_step_iterations"], unconv=st["unconverged_steps"]))
             print(f"paper/picard {relaxation:8s} dt^={dt_hat:.5f}: wall {wall:8.2f} s, "
                   f"{st['steps']} steps, {st['iterations']} iterations (max "
                   f"{st['max_step_iterations']}/step, {st['unconverged_steps']} unconverged), "
-                  f"err h {eh * 1e9:.4f} nm, err F {ef:.2e}{tc}", flush=True)
+                  f"err h {eh * 1e9:.4f} nm, err F {ef:.2e}, err profile {ep * 1e9:.4f} nm{tc}",
+                  flush=True)
         acc_rows = []
         for acc in ACCURACIES:
             sa = with_numerics(s0, accuracy=acc)
@@ -406,17 +467,19 @@ def main(argv=None) -> None:
             warm, res = math.inf, None
             for _ in range(repeat):
                 t0 = time.perf_counter()
-                res = simulate(sa)
+                res = simulate(sa, keep_gaps=True)
                 warm = min(warm, time.perf_counter() - t0)
             eh, ef = errors(res, ref)
+            ep = profile_error(res, ref_zone)
             est = res.error_estimate
-            acc_rows.append(dict(accuracy=acc, warm=warm, cold=cold, eh=eh, ef=ef,
+            acc_rows.append(dict(accuracy=acc, warm=warm, cold=cold, eh=eh, ef=ef, ep=ep,
                                  n=res.stats.get("radial_nodes"), rtol=res.stats.get("rtol"),
                                  est_h=est.central_gap, est_F=est.force))
             print(f"accuracy {acc * 1e9:5.2f} nm: N = {res.stats.get('radial_nodes')}, rtol "
                   f"{res.stats.get('rtol', 0):.1e}, cold {cold:.3f} s, warm {warm:.3f} s, "
                   f"err h {eh * 1e9:.4f} nm (estimate {est.central_gap * 1e9:.4f}), err F "
-                  f"{ef:.2e} (estimate {est.force:.1e})", flush=True)
+                  f"{ef:.2e} (estimate {est.force:.1e}), err profile {ep * 1e9:.4f} nm "
+                  f"(estimate {est.profile * 1e9:.4f})", flush=True)
         data[name] = dict(ref=ref, ndf=rows, picard=pic, accuracy=acc_rows)
 
     # ---------------- (a) speed ratio at equal or better accuracy

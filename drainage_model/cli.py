@@ -272,7 +272,7 @@ def format_summary(result: Any) -> str:
         if key in stats:
             solver.append(f"{stats[key]} {label}")
     if "error_estimate" in stats:
-        solver.append(f"error estimate {float(stats['error_estimate']):.2g}")
+        solver.append(f"largest local error {float(stats['error_estimate']):.2g} of the tolerance")
     if solver:
         rows.append(("solver", ", ".join(solver)))
     width = max(len(label) for label, _ in rows)

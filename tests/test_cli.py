@@ -58,7 +58,8 @@ def test_run_default_scenario_prints_summary_in_user_units(fake_simulate, capsys
     for fragment in ("central gap", " nm", "hydrodynamic force", " mN", "minimum gap",
                      " µm", "shape", "wimple", "dimple radii", "82.14 µm, 150.0 µm",
                      "contact ", "none", "wall time", "0.123 s", "321 steps", "3 rejected",
-                     "654 Newton iterations", "12 LU decompositions", "error estimate 2.5e-07"):
+                     "654 Newton iterations", "12 LU decompositions",
+                     "largest local error 2.5e-07 of the tolerance"):
         assert fragment in out
 
 

@@ -436,14 +436,25 @@ class PinBlasPlugin(_WorkerPluginBase):
         prepare_worker()
 
 
-#: Dask configuration of the local cluster's workers (set while it starts: the nanny copies
-#: it). ``MALLOC_TRIM_THRESHOLD_`` is not put into the workers' environment (nor into this
-#: process's, which the nanny otherwise updates): see :func:`_tune_malloc`. The statistical
-#: profiler (a thread walking the task's stack every 10 ms, for the dashboard, which a sweep
-#: does not start) is off.
+#: Dask configuration of the local cluster (set while it starts: the scheduler and nannies
+#: read it then, and the nannies copy it to their workers). ``MALLOC_TRIM_THRESHOLD_`` is not
+#: put into the workers' environment (nor into this process's, which the nanny otherwise
+#: updates): see :func:`_tune_malloc`. The statistical profiler (a thread walking the task's
+#: stack every 10 ms for the dashboard, which a sweep does not start) is off. The periodic
+#: housekeeping is slower: the event-loop tick (20 ms, only for "unresponsive event loop"
+#: warnings), the memory monitor (100 ms) and the system monitor (500 ms); between them they
+#: kept an idle 2-worker cluster at 9 % of a core (now 2 %), time taken from the cases on a
+#: machine with as many cores as workers. ``worker-saturation = 1``: a worker holds one case
+#: at a time and the next goes to whichever worker frees first (with Dask's 1.1 a
+#: one-thread worker holds two, and the sweep could end with one worker idle while a case
+#: waited in the other's queue).
 LOCAL_CLUSTER_CONFIG: dict[str, Any] = {
+    "distributed.scheduler.worker-saturation": 1.0,
     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
     "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
 }
 
 

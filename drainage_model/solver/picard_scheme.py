@@ -380,7 +380,7 @@ class PicardSolver(DrainageSolver):
 def simulate_picard(scenario, *, n_nodes: int = PAPER_NODES, dt_hat: float = PAPER_DT_HAT,
                     tol: float = PAPER_TOL, max_iter: int = 10000,
                     relaxation: str | float = "adaptive", initial_mix: float = 0.1,
-                    progress=None, track_shape: bool = False):
+                    progress=None, track_shape: bool = False, keep_gaps: bool = False):
     """Run ``scenario`` with the paper's algorithm (module doc); returns a
     :class:`~drainage_model.solver.result.Result` like
     :func:`~drainage_model.solver.simulation.simulate`.
@@ -393,5 +393,8 @@ def simulate_picard(scenario, *, n_nodes: int = PAPER_NODES, dt_hat: float = PAP
     sol = PicardSolver(scenario, n_nodes=n_nodes, dt_hat=dt_hat, tol=tol, max_iter=max_iter,
                        relaxation=relaxation, initial_mix=initial_mix)
     setup = _time.perf_counter() - wall0
-    return run_protocol(scenario, sol, wall0=wall0, setup_time=setup, progress=progress,
-                        track_shape=track_shape)
+    res = run_protocol(scenario, sol, wall0=wall0, setup_time=setup, progress=progress,
+                       track_shape=track_shape, keep_gaps=keep_gaps)
+    if keep_gaps:  # nodal gaps at every output time, for error measurements
+        res.extra["gap_r"] = sol.grid.r.copy()
+    return res

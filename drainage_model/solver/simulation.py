@@ -68,8 +68,12 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         return _rigid(scenario, track_shape)
     wall0 = _time.perf_counter()
     if solver is not None:
-        return run_protocol(scenario, solver, wall0=wall0, setup_time=0.0, progress=progress,
-                            track_shape=track_shape, min_dimple_depth=min_dimple_depth)
+        res = run_protocol(scenario, solver, wall0=wall0, setup_time=0.0, progress=progress,
+                           track_shape=track_shape, min_dimple_depth=min_dimple_depth,
+                           keep_gaps=keep_gaps)
+        if keep_gaps:
+            res.extra["gap_r"] = solver.grid.r.copy()
+        return res
     sol = DrainageSolver(scenario)
     plan = sol.plan
     setup_time = _time.perf_counter() - wall0

@@ -328,6 +328,7 @@ def test_ctrl_c_during_a_sweep_prints_one_line(tmp_path):
         [grid]
         "coating.thickness" = ["30 um", "40 um", "54 um", "70 um", "90 um", "147 um"]
         "fluid.shifted_plane" = ["0 nm", "10 nm", "20 nm", "35 nm", "50 nm", "70 nm"]
+        "coating.youngs_modulus" = ["1.0 MPa", "1.05 MPa", "1.1 MPa", "1.2 MPa"]
         """))
     out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -335,7 +336,8 @@ def test_ctrl_c_during_a_sweep_prints_one_line(tmp_path):
                              str(out), "-w", "2"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     try:
-        assert proc.stdout.readline().startswith("sweep 'long': 36 scenarios")
+        # 144 cases (36 took < 8 s on 2 workers once a worker ran as fast as in-process)
+        assert proc.stdout.readline().startswith("sweep 'long': 144 scenarios")
         time.sleep(8.0)  # cluster started (a Ctrl-C during the start-up is deferred to its end)
         assert proc.poll() is None, "the sweep ended before the interrupt: make it longer"
         os.killpg(proc.pid, signal.SIGINT)
@@ -437,6 +439,7 @@ def _worker_state() -> dict:
     return {"blas": [p["num_threads"] for p in threadpool_info() if p["user_api"] == "blas"],
             "trim_env": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
             "profile": dask.config.get("distributed.worker.profile.enabled"),
+            "tick": dask.config.get("distributed.admin.tick.interval"),
             "faults": _page_faults_of_large_temporaries()}
 
 
@@ -456,7 +459,7 @@ def test_a_worker_runs_like_an_ordinary_process(monkeypatch):
         state = client.submit(_worker_state, pure=False).result()
     assert state["blas"] and all(t == 1 for t in state["blas"]), state
     assert state["trim_env"] is None and "MALLOC_TRIM_THRESHOLD_" not in os.environ
-    assert state["profile"] is False
+    assert state["profile"] is False and state["tick"] == "1s"
     assert state["faults"] < 2_000, state
     # a worker started elsewhere (--scheduler) with the nanny's variable is fixed at run time
     assert _tune_malloc() is True
