@@ -525,8 +525,10 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
             n = workers or os.cpu_count() or 1
             env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
             with _sigint_blocked(), dask.config.set(LOCAL_CLUSTER_CONFIG):
+                # ":0", not None: None still binds the scheduler's HTTP server to :8787 and
+                # warns on stderr when another Dask cluster (a notebook's) holds that port
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, env=env,
+                                       dashboard_address=":0", env=env,
                                        silence_logs=logging.ERROR)
                 stack.enter_context(cluster)
                 stack.push(_silence_on_error)

@@ -463,3 +463,30 @@ def test_a_worker_runs_like_an_ordinary_process(monkeypatch):
     assert state["faults"] < 2_000, state
     # a worker started elsewhere (--scheduler) with the nanny's variable is fixed at run time
     assert _tune_malloc() is True
+
+
+def test_local_cluster_does_not_fight_over_the_dashboard_port(tmp_path):
+    """Another Dask cluster (a notebook's) holding :8787 must not put a warning on stderr."""
+    import socket
+    import subprocess
+    import sys
+
+    holder = socket.socket()
+    holder.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        holder.bind(("0.0.0.0", 8787))
+    except OSError:
+        pytest.skip("port 8787 is taken by something else already")
+    holder.listen()
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-W", "always", "-c",
+             "from drainage_model.science.sweep import dask_client\n"
+             "with dask_client(workers=1) as c:\n"
+             "    print('workers', len(c.scheduler_info()['workers']))\n"],
+            capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    finally:
+        holder.close()
+    assert proc.returncode == 0, proc.stderr
+    assert "workers 1" in proc.stdout
+    assert "8787" not in proc.stderr and "already in use" not in proc.stderr, proc.stderr
