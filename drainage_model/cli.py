@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import math
 import os
 import sys
 import time
@@ -209,6 +210,22 @@ def _fmt_dimple_radii(result: Any) -> str:
     return _fmt_radii(radii)
 
 
+def _fmt_rebound(rb: Any) -> str:
+    """A free sphere's impact: turning point, apparent contact, exit and restitution."""
+    if not rb.rebounded:
+        return "none: the sphere did not turn within the run"
+    parts = [f"turned at t = {format_quantity(rb.turning_time, 'ms')}, D = "
+             f"{format_quantity(rb.least_separation, 'nm')}",
+             f"least film {format_quantity(rb.minimum_gap, 'nm')}"]
+    if math.isfinite(rb.contact_time):
+        parts.append(f"apparent contact (D < 0) {format_quantity(rb.contact_time, 'ms')}")
+    if math.isfinite(rb.restitution):
+        parts.append(f"restitution {rb.restitution:.4g} (at the starting gap)")
+    else:
+        parts.append("not back at the starting gap by the end (no restitution)")
+    return ", ".join(parts)
+
+
 def _describe_scenario(s: Scenario) -> str:
     d = s.dimensionless()
     parts = [f"{s.coating.model} coating"]
@@ -240,16 +257,38 @@ def format_summary(result: Any) -> str:
             ("central gap", pm(result.central_gap[i], "nm",
                                None if est is None else est.central_gap)),
             ("hydrodynamic force", pm(result.hydrodynamic_force[i], "mN", f_err)),
+        ]
+        series = getattr(result, "series", None) or {}
+        if "surface_force" in series:
+            rows += [("surface force", format_quantity(series["surface_force"][i], "mN")
+                      + " (the spring reads "
+                      + format_quantity(result.hydrodynamic_force[i] + series["surface_force"][i],
+                                        "mN") + ")")]
+        rows += [
             ("minimum gap", pm(result.minimum_gap[i], "nm",
                                None if est is None else est.minimum_gap)
              + f" at r = {format_quantity(result.minimum_gap_radius[i], 'um')}"),
         ]
+        if "sphere_velocity" in series:
+            rows.append(("sphere velocity", format_quantity(series["sphere_velocity"][i],
+                                                            "um/s")))
     rows.append(("shape", str(result.shape_class)))
     rows.append(("dimple radii", _fmt_dimple_radii(result)))
     contact = result.contact
+    kind = getattr(contact, "kind", "closed")
+    kind = "" if kind == "closed" else f" ({kind})"
     rows.append(("contact", "none" if contact is None else
                  f"at t = {format_quantity(contact.time, 's')}, "
-                 f"r = {format_quantity(contact.radius, 'um')}"))
+                 f"r = {format_quantity(contact.radius, 'um')}{kind}"))
+    rebound = getattr(result, "rebound", None)
+    if rebound is not None:
+        rows.append(("rebound", _fmt_rebound(rebound)))
+    if s is not None and getattr(s, "surface_forces", None) is not None \
+            and s.surface_forces.active:
+        from .physics.surface_forces import disjoining_pressure_for
+
+        for text in disjoining_pressure_for(s).summary():
+            rows.append(("surface forces", text))
     clamped = (getattr(result, "extra", None) or {}).get("clamped_gap")
     if clamped is not None:
         rows.append(("note", f"gaps below 0 at contact (down to "
@@ -335,6 +374,11 @@ def cmd_show(args: argparse.Namespace) -> int:
     print(f"# r_max = {scenario.outer_radius!r} m")
     for key, value in d.as_dict().items():
         print(f"# {key} = {'none' if value is None else f'{value:.6g}'}")
+    if scenario.surface_forces.active:
+        from .physics.surface_forces import disjoining_pressure_for
+
+        for text in disjoining_pressure_for(scenario).summary():
+            print(f"# surface forces: {text}")
     return EXIT_OK
 
 
@@ -479,6 +523,135 @@ def cmd_fit(args: argparse.Namespace) -> int:
     for warning in result.warnings:  # a poor fit is not a success: exit status 1
         print(f"{PROG}: warning: {' '.join(warning.split())}", file=sys.stderr)
     return EXIT_SOLVER_FAILED if result.warnings else EXIT_OK
+
+
+def cmd_indent(args: argparse.Namespace) -> int:
+    """``drainage indent``: the reduced modulus E* of a bonded coating from spherical
+    indentation data with Shull's finite-thickness corrections (eq. S5 of Wang & Frechette
+    2018's supplementary, :mod:`drainage_model.science.indentation`). Prints E*, E = E*(1 -
+    nu^2), their standard errors, the number of points and the a/delta range (MPa); data beyond
+    the calibrated a/delta range give a ``drainage: warning:`` line (exit status 0: the fit is
+    made, its corrections extrapolated). ``--output DIR`` writes ``DIR/indent.json`` (SI) and
+    ``DIR/indent.png``."""
+    from .scenario.units import to_si
+    from .science.indentation import (
+        IndentationFitError,
+        plot_indentation,
+        read_indentation_csv,
+        write_indentation_json,
+    )
+
+    def length(text: str, option: str) -> float:
+        value: Any = text
+        try:
+            value = float(text)  # a bare number is SI (metres), as in scenario files
+        except ValueError:
+            pass
+        v = to_si(value, "length", option)
+        if not (v > 0 and v < float("inf")):
+            raise CommandError(f"{option} = {text!r} is invalid: must be a length > 0")
+        return v
+
+    radius = length(args.radius, "--radius")
+    thickness = length(args.thickness, "--thickness")
+    out = OutputDir(args.output)
+    out.check()
+    if out.root is not None and args.plot:
+        _require("matplotlib", "indent")
+    try:
+        data = read_indentation_csv(args.data)
+        result = data.fit(radius=radius, thickness=thickness, poisson=args.poisson,
+                          friction=args.friction)
+    except IndentationFitError as exc:
+        raise CommandError(str(exc)) from None
+    written = []
+    if out.root is not None:
+        try:
+            written.append(str(write_indentation_json(result, out.file("indent.json"))))
+            if args.plot:
+                written.append(str(plot_indentation(result, out.file("indent.png"))))
+        except BaseException:  # a failed or interrupted write leaves nothing of its own
+            out.rollback()
+            raise
+    if not args.quiet:
+        print(result.summary())
+        if written:
+            print("wrote " + ", ".join(written))
+    for warning in result.warnings:
+        print(f"{PROG}: warning: {' '.join(warning.split())}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _dynamic_at(scenario, frequency: float, amplitude: float, distances, method: str):
+    """One frequency of ``drainage dynamic`` (a Dask task: top level, picklable)."""
+    from .science.dynamic import dynamic_response
+
+    return dynamic_response(scenario, frequency=frequency, amplitude=amplitude,
+                            distances=distances, method=method)
+
+
+def cmd_dynamic(args: argparse.Namespace) -> int:
+    """``drainage dynamic``: G', G'' vs distance under a small oscillation; several
+    frequencies run on Dask (``--workers``) like ``drainage sweep``."""
+    from .scenario.errors import ParameterError
+    from .scenario.units import to_si
+    from .science.dynamic import parse_distances, plot_dynamic, write_dynamic_csv
+
+    scenario = _load(args.scenario)
+    try:
+        freqs = [to_si(f.strip(), "Hz", "--frequency")
+                 for f in args.frequency.split(",") if f.strip()]
+        amplitude = to_si(args.amplitude, "length", "--amplitude")
+        distances = parse_distances(args.distances)
+    except ParameterError as exc:
+        raise CommandError(str(exc)) from None
+    for f in freqs:
+        if not (f > 0 and math.isfinite(f)):
+            raise CommandError(f"--frequency = {f!r} Hz is invalid: must be > 0")
+    if not (amplitude > 0 and math.isfinite(amplitude)):
+        raise CommandError(f"--amplitude = {args.amplitude!r} is invalid: must be a length > 0")
+    out = OutputDir(args.output)
+    out.check()
+    if len(freqs) > 1 and args.workers != 1:
+        for module in ("distributed",):
+            _require(module, "dynamic")
+        from .science.sweep import dask_client
+
+        with dask_client(workers=args.workers) as client:
+            futures = [client.submit(_dynamic_at, scenario, f, amplitude, distances,
+                                     args.method, pure=False) for f in freqs]
+            responses = client.gather(futures)
+    else:
+        try:
+            responses = [_dynamic_at(scenario, f, amplitude, distances, args.method)
+                         for f in freqs]
+        except (ParameterError, RuntimeError) as exc:
+            raise CommandError(str(exc)) from None
+    written = []
+    if out.root is not None:
+        try:
+            for resp in responses:
+                tag = "" if len(freqs) == 1 else f"_{resp.frequency:g}Hz"
+                write_dynamic_csv(resp, out.file(f"dynamic{tag}.csv"))
+                written.append(f"dynamic{tag}.csv")
+                if args.plot:
+                    plot_dynamic(resp, out.file(f"dynamic{tag}.png"))
+                    written.append(f"dynamic{tag}.png")
+        except BaseException:
+            out.rollback()
+            raise
+    if not args.quiet:
+        for resp in responses:
+            print(f"{resp.method} domain, f = {resp.frequency:g} Hz, motor amplitude "
+                  f"{format_quantity(resp.amplitude, 'nm')}:")
+            print(f"  {'distance':>12s} {'G_storage':>12s} {'G_loss':>12s} {'phase':>8s} "
+                  f"{'cost':>7s}")
+            for p in resp.points:
+                print(f"  {format_quantity(p.distance, 'nm'):>12s} {p.G_storage:12.5g} "
+                      f"{p.G_loss:12.5g} {math.degrees(p.phase):7.2f}° {p.wall_time:6.2f}s")
+        if written:
+            print(f"wrote {', '.join(written)} in {out.root}")
+    return EXIT_OK
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -701,6 +874,57 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("-q", "--quiet", action="store_true",
                      help="print nothing on success (a fit with warnings still prints)")
     fit.set_defaults(func=cmd_fit)
+
+    indent = sub.add_parser("indent", help="coating modulus from spherical indentation data",
+                            description="Fit the reduced modulus E* of a coating bonded to a "
+                                        "rigid substrate to spherical-indentation data with "
+                                        "Shull's finite-thickness corrections (Wang & "
+                                        "Frechette 2018, supplementary eq. S1-S6). DATA.csv "
+                                        "has the columns force, indentation and "
+                                        "contact_radius with units in the header, e.g. "
+                                        "'force [uN],indentation [um],contact_radius [um]'.")
+    indent.add_argument("data", metavar="DATA.csv", help="indentation data")
+    indent.add_argument("--radius", required=True, metavar="LENGTH",
+                        help='radius of the spherical indenter, e.g. "3.175 mm" (a bare '
+                             "number is metres)")
+    indent.add_argument("--thickness", required=True, metavar="LENGTH",
+                        help='coating thickness, e.g. "54 um" (a bare number is metres)')
+    indent.add_argument("--poisson", type=float, default=0.5, metavar="NU",
+                        help="Poisson ratio of the coating, in [0, 0.5] (default 0.5)")
+    indent.add_argument("--friction", choices=("full", "frictionless"), default="full",
+                        help="friction at the indenter: beta = 0.33 (full, default) or 0.15")
+    indent.add_argument("-o", "--output", metavar="DIR",
+                        help="write DIR/indent.json (SI) and DIR/indent.png")
+    indent.add_argument("--no-plot", dest="plot", action="store_false",
+                        help="with --output: write indent.json only")
+    indent.add_argument("-q", "--quiet", action="store_true",
+                        help="print nothing on success (warnings still go to stderr)")
+    indent.set_defaults(func=cmd_indent)
+
+    dyn = sub.add_parser("dynamic", help="G', G'' vs distance under a small oscillation",
+                         description="Hold the motor at each mean distance, superpose an "
+                                     "oscillation and extract the first harmonic of force and "
+                                     "separation (G* = -F1/D1 = G' + iG''); write "
+                                     "DIR/dynamic.csv (distance, G_storage, G_loss, "
+                                     "force_amplitude, phase; SI, N/m) and DIR/dynamic.png.")
+    dyn.add_argument("scenario", metavar="SCENARIO.toml")
+    dyn.add_argument("--frequency", required=True, metavar="F",
+                     help='oscillation frequency, e.g. "10 Hz"; a comma-separated list runs '
+                          "each on Dask (see --workers)")
+    dyn.add_argument("--amplitude", required=True, metavar="LENGTH",
+                     help='motor oscillation amplitude, e.g. "0.5 nm"')
+    dyn.add_argument("--distances", required=True, metavar="LIST",
+                     help='mean distances: "20 nm, 50 nm" or "20 nm..2 um:12" (12 log-spaced)')
+    dyn.add_argument("--method", choices=("time", "frequency"), default="time",
+                     help="time: the full model stepped through the oscillation (default); "
+                          "frequency: the linearised small-amplitude solve")
+    dyn.add_argument("-w", "--workers", type=_positive_int, metavar="N",
+                     help="Dask worker processes for several frequencies (1: in this process)")
+    dyn.add_argument("-o", "--output", metavar="DIR", help="write DIR/dynamic.csv and .png")
+    dyn.add_argument("--no-plot", dest="plot", action="store_false",
+                     help="with --output: write dynamic.csv only")
+    dyn.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    dyn.set_defaults(func=cmd_dynamic)
 
     sweep = sub.add_parser("sweep", help="run a parameter sweep on Dask",
                            description="Run the scenarios of SWEEP.toml ([grid] and/or "

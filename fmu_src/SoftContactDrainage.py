@@ -50,6 +50,9 @@ from drainage_model.cosim.fmi_support import GuardedSlave, drainage_parameters, 
 _OUTPUTS = (
     ("central_gap", "Real", "m", "film thickness h(r = 0, t)"),
     ("hydrodynamic_force", "Real", "N", "hydrodynamic force F = int 2 pi r p dr (> 0 repulsive)"),
+    ("surface_force", "Real", "N",
+     "surface force int 2 pi r Pi(h) dr (> 0 repulsive; 0 without [surface_forces]); the spring "
+     "balances hydrodynamic_force + surface_force"),
     ("spring_deflection", "Real", "m", "spring deflection S = F / k"),
     ("separation", "Real", "m", "undeformed separation h0 - X_motor + S"),
     ("minimum_gap", "Real", "m", "minimum film thickness over r"),
@@ -60,7 +63,8 @@ _OUTPUTS = (
 
 def _rest_outputs(h0: float) -> dict:
     """Outputs at rest at the start time: uniform zero pressure, undeformed gap."""
-    return {"central_gap": h0, "hydrodynamic_force": 0.0, "spring_deflection": 0.0,
+    return {"central_gap": h0, "hydrodynamic_force": 0.0, "surface_force": 0.0,
+            "spring_deflection": 0.0,
             "separation": h0, "minimum_gap": h0, "minimum_gap_radius": 0.0,
             "central_deformation": 0.0}
 
@@ -160,7 +164,7 @@ class SoftContactDrainage(GuardedSlave):
     def _state_shape_ok(self, key, got, reference) -> bool:
         if key not in _VARIABLE_SHAPES:
             return got.shape == reference.shape
-        n = self._solver.n
+        n = self._solver.n_y  # unknowns: nodal stresses (+ position, velocity of a free sphere)
         if key in ("solver/J", "solver/LU"):
             return got.shape in ((0, 0), (n, n))
         if key == "solver/piv":

@@ -125,6 +125,11 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "N/m": {"kg": 1, "s": -2},
     "Pa": {"kg": 1, "m": -1, "s": -2},
     "Pa.s": {"kg": 1, "m": -1, "s": -1},
+    "kg": {"kg": 1},
+    "J": {"kg": 1, "m": 2, "s": -2},
+    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
+    "K": {"K": 1},
+    "mol/m3": {"mol": 1, "m": -3},
 }
 
 _CHILD_ORDER = ("declaredType", "quantity", "unit", "min", "max", "nominal", "start")
@@ -833,14 +838,26 @@ class GuardedSlave(Fmi2Slave):
 
 #: Scenario tables that become FMU parameters (``protocol`` is the master's job: the motor
 #: velocity and stop arrive as inputs, the output times are the communication points).
-DRAINAGE_PARAMETER_SECTIONS = ("geometry", "coating", "fluid", "apparatus", "numerics")
+DRAINAGE_PARAMETER_SECTIONS = ("geometry", "coating", "fluid", "apparatus", "surface_forces",
+                               "numerics")
 
-_KIND_TO_FMI = {"quantity": "Real", "number": "Real", "int": "Integer", "choice": "String"}
-_UNIT_TO_FMI = {"": "1", "Pa*s": "Pa.s"}
+_KIND_TO_FMI = {"quantity": "Real", "number": "Real", "int": "Integer", "choice": "String",
+                "quantity_list": "Real"}
+_UNIT_TO_FMI = {"": "1", "Pa*s": "Pa.s", "mol/m^3": "mol/m3"}
+#: List parameters as FMI array elements (structured names ``name[1]``, ``name[2]``): FMI 2.0
+#: has no array parameters. All elements 0 mean the empty list (no surface potentials: no
+#: double layer, exactly the same as none, since Pi vanishes with either potential).
+_LIST_LENGTHS = {"surface_forces.surface_potentials": 2}
 
 
 def _drainage_bounds() -> dict[str, tuple[float | None, float | None, str]]:
-    from ..scenario.parameters import MAX_ACCURACY, MAX_RADIAL_NODES, MIN_ACCURACY
+    from ..scenario.parameters import (
+        MAX_ACCURACY,
+        MAX_RADIAL_NODES,
+        MAX_SURFACE_POTENTIAL,
+        MAX_VALENCE,
+        MIN_ACCURACY,
+    )
 
     positive = (0.0, None, "")
     return {
@@ -853,6 +870,15 @@ def _drainage_bounds() -> dict[str, tuple[float | None, float | None, str]]:
         "fluid.slip_length": positive,
         "apparatus.spring_constant": positive,
         "apparatus.initial_gap": (0.0, None, "; at most 0.01 geometry.sphere_radius"),
+        "apparatus.mass": (0.0, None, "; 0 means a massless (quasi-static) sphere"),
+        "surface_forces.retardation_length": positive,
+        "surface_forces.equilibrium_gap": positive,
+        "surface_forces.debye_length": positive,
+        "surface_forces.salt_concentration": positive,
+        "surface_forces.valence": (1, MAX_VALENCE, ""),
+        "surface_forces.temperature": positive,
+        "surface_forces.relative_permittivity": positive,
+        "surface_forces.surface_potentials": (-MAX_SURFACE_POTENTIAL, MAX_SURFACE_POTENTIAL, ""),
         "numerics.accuracy": (MIN_ACCURACY, MAX_ACCURACY, ""),
         "numerics.rtol": (0.0, 0.1, ""),
         "numerics.atol": positive,
@@ -862,14 +888,24 @@ def _drainage_bounds() -> dict[str, tuple[float | None, float | None, str]]:
     }
 
 
-#: Optional numerics whose "none" (default / automatic) is 0 in the FMU (FMI has no None).
+#: Optional parameters whose "none" (default / automatic / off) is 0 in the FMU (FMI has no
+#: None).
 _ZERO_MEANS_NONE = {"numerics.outer_radius": 0.0, "numerics.rtol": 0.0,
-                    "numerics.radial_nodes": 0}
+                    "numerics.radial_nodes": 0, "apparatus.spring_constant": 0.0,
+                    "surface_forces.retardation_length": 0.0,
+                    "surface_forces.equilibrium_gap": 0.0, "surface_forces.debye_length": 0.0,
+                    "surface_forces.salt_concentration": 0.0}
 
 #: What 0 means for the parameters of :data:`_ZERO_MEANS_NONE` (appended to their errors).
 _ZERO_MEANING = {"numerics.outer_radius": "the default 0.1 geometry.sphere_radius",
                  "numerics.rtol": "chosen from numerics.accuracy",
-                 "numerics.radial_nodes": "chosen from numerics.accuracy"}
+                 "numerics.radial_nodes": "chosen from numerics.accuracy",
+                 "apparatus.spring_constant": "no spring (a free sphere; needs apparatus.mass "
+                                              "> 0 and drive_velocity = 0)",
+                 "surface_forces.retardation_length": "no retardation",
+                 "surface_forces.equilibrium_gap": "no 9-3 regularisation",
+                 "surface_forces.debye_length": "from surface_forces.salt_concentration",
+                 "surface_forces.salt_concentration": "from surface_forces.debye_length"}
 
 _DESCRIPTIONS = {
     "coating.poisson_ratio": "Poisson ratio nu; ignored for coating.model = 'rigid'",
@@ -900,12 +936,22 @@ def drainage_parameters() -> list[dict[str, Any]]:
         if spec.name in _ZERO_MEANS_NONE and start is None:
             start = _ZERO_MEANS_NONE[spec.name]
         description = _DESCRIPTIONS.get(spec.name, spec.description)
+        if spec.name in _ZERO_MEANING and spec.name not in _DESCRIPTIONS:
+            description += f"; 0 means {_ZERO_MEANING[spec.name]}"
         if spec.choices:
             description += " (" + " | ".join(spec.choices) + ")"
         description += note
+        unit = _UNIT_TO_FMI.get(spec.unit, spec.unit) if kind == "Real" else None
+        if spec.name in _LIST_LENGTHS:
+            values = tuple(start or ())
+            for i in range(_LIST_LENGTHS[spec.name]):
+                table.append({"name": f"{spec.name}[{i + 1}]", "kind": kind,
+                              "start": float(values[i]) if i < len(values) else 0.0,
+                              "unit": unit, "min": lo, "max": hi,
+                              "description": f"{description} (element {i + 1}; all 0: none)"})
+            continue
         table.append({"name": spec.name, "kind": kind, "start": start,
-                      "unit": _UNIT_TO_FMI.get(spec.unit, spec.unit) if kind == "Real" else None,
-                      "min": lo, "max": hi, "description": description})
+                      "unit": unit, "min": lo, "max": hi, "description": description})
     return table
 
 
@@ -925,6 +971,10 @@ def drainage_scenario(values: Mapping[str, Any], drive_velocity: float):
     for name in _ZERO_MEANS_NONE:
         if name in flat and flat[name] == 0:
             flat[name] = None
+    for name, length in _LIST_LENGTHS.items():
+        items = [flat.pop(f"{name}[{i + 1}]", 0.0) for i in range(length)]
+        if any(v != 0 for v in items):
+            flat[name] = tuple(items)
     flat["protocol.drive_velocity"] = float(drive_velocity)
     try:
         return scenario_from_flat(flat)

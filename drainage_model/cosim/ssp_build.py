@@ -1,6 +1,6 @@
 """SSP 1.0 systems of the surface force apparatus (``drainage build-ssp``).
 
-Two systems couple the three FMUs of :mod:`drainage_model.cosim.fmu_build` in the same loop::
+Three systems couple the three FMUs of :mod:`drainage_model.cosim.fmu_build` in the same loop::
 
     motor (DriveMotor) --drive_velocity, motor_stop--> contact (SoftContactDrainage)
     contact --hydrodynamic_force--> spring (CantileverSpring) --stop_request--> motor
@@ -9,6 +9,10 @@ Two systems couple the three FMUs of :mod:`drainage_model.cosim.fmu_build` in th
   (``spring.stop_force = 1e300``, never).
 * ``ConstantForceDrainage``: the spring raises ``stop_request`` once F reaches 150 uN and the
   motor stops (latched); the film then drains at (nearly) constant force.
+* ``OscillatoryProbe``: the motor approaches at V with an oscillation superposed, ``X(t) = V t
+  + a sin(2 pi f t)`` (a = 2 nm, f = 0.2 Hz: :data:`PROBE_PROGRAM`, the DriveMotor's String
+  parameter ``program``; ``spring.stop_force = 1e300``). Its String binding needs an engine
+  that applies String parameters (libcosim; fmpy.ssp cannot).
 
 One source of truth
 -------------------
@@ -68,6 +72,9 @@ __all__ = [
     "COMPONENTS",
     "CONNECTIONS",
     "PARAMETER_SETS",
+    "PROBE_AMPLITUDE",
+    "PROBE_FREQUENCY",
+    "PROBE_PROGRAM",
     "QUANTITIES",
     "SYSTEMS",
     "ParameterSet",
@@ -160,9 +167,13 @@ def _components() -> tuple[ComponentSpec, ...]:
         Connector("velocity", "parameter", "Real", "m/s", "motor velocity V"),
         Connector("stop_time", "parameter", "Real", "s", "stop time (1e300 = never)"),
         Connector("ramp_time", "parameter", "Real", "s", "velocity ramp (0 = none)"),
+        Connector("program", "parameter", "String", None,
+                  "motor program in TOML (empty = constant velocity)"),
         Connector("stop_request", "input", "Boolean", None, "stop request (latched)"),
         Connector("drive_velocity", "output", "Real", "m/s", "velocity of the spring base"),
         Connector("motor_stop", "output", "Boolean", None, "motor stopped (latched)"),
+        Connector("motor_position", "output", "Real", "m",
+                  "motor displacement X (frozen once stopped)"),
     ))
     contact = ComponentSpec(
         "contact", "SoftContactDrainage",
@@ -232,6 +243,9 @@ QUANTITIES: tuple[Quantity, ...] = (
              (("motor", "stop_time"),)),
     Quantity("ramp_time", "Real", "s", "motor velocity ramp (0 = none)",
              (("motor", "ramp_time"),)),
+    Quantity("motor_program", "String", None,
+             "motor program: TOML with the motor keys of [protocol], SI numbers (empty = "
+             "constant velocity)", (("motor", "program"),)),
     Quantity("stop_force", "Real", "N", "force at which the motor stops (1e300 = never)",
              (("spring", "stop_force"),)),
     Quantity("rtol", "Real", "1", "relative tolerance of the drainage solver",
@@ -255,7 +269,8 @@ class ParameterSet:
 
 
 _APPARATUS = {"coating_model": "layered", "poisson_ratio": 0.5, "viscosity": 0.2,
-              "spring_constant": 165.3, "motor_stop_time": NEVER, "ramp_time": 0.0}
+              "spring_constant": 165.3, "motor_stop_time": NEVER, "ramp_time": 0.0,
+              "motor_program": ""}
 _FINE = {"rtol": 1e-6, "radial_nodes": 200}
 _FIG4A = {"sphere_radius": 15.5e-3, "coating_thickness": 147e-6, "youngs_modulus": 1.05e6,
           "shifted_plane": 0.0, "initial_gap": 2558e-9, "drive_velocity": 52e-9}
@@ -265,14 +280,16 @@ PARAMETER_SETS: dict[str, ParameterSet] = {s.name: s for s in (
         "fig4a", "Wang & Frechette 2018 Fig. 4a: R = 15.5 mm, delta = 147 um, E = 1.05 MPa, "
         "nu = 0.5, h0 = 2558 nm, V = 52 nm/s, hs = 0",
         {**_APPARATUS, **_FINE, **_FIG4A},
-        {"ConstantVelocityApproach": 150.0, "ConstantForceDrainage": 150.0}),
+        {"ConstantVelocityApproach": 150.0, "ConstantForceDrainage": 150.0,
+         "OscillatoryProbe": 150.0}),
     ParameterSet(
         "fig4b", "Wang & Frechette 2018 Fig. 4b: R = 19.1 mm, delta = 54 um, E = 1.05 MPa, "
         "nu = 0.5, h0 = 1974 nm, V = 62 nm/s, hs = 35 nm",
         {**_APPARATUS, **_FINE, "sphere_radius": 19.1e-3, "coating_thickness": 54e-6,
          "youngs_modulus": 1.05e6, "shifted_plane": 35e-9, "initial_gap": 1974e-9,
          "drive_velocity": 62e-9},
-        {"ConstantVelocityApproach": 120.0, "ConstantForceDrainage": 120.0}),
+        {"ConstantVelocityApproach": 120.0, "ConstantForceDrainage": 120.0,
+         "OscillatoryProbe": 120.0}),
     ParameterSet(
         "thin_coating", "thin coating: R = 10.9 mm, delta = 11 um, E = 0.95 MPa, nu = 0.5, "
         "h0 = 1974 nm, V = 62 nm/s, hs = 0 (h0 and V assumed as in Fig. 4b; no slip, because "
@@ -280,12 +297,14 @@ PARAMETER_SETS: dict[str, ParameterSet] = {s.name: s for s in (
         {**_APPARATUS, **_FINE, "sphere_radius": 10.9e-3, "coating_thickness": 11e-6,
          "youngs_modulus": 0.95e6, "shifted_plane": 0.0, "initial_gap": 1974e-9,
          "drive_velocity": 62e-9},
-        {"ConstantVelocityApproach": 120.0, "ConstantForceDrainage": 120.0}),
+        {"ConstantVelocityApproach": 120.0, "ConstantForceDrainage": 120.0,
+         "OscillatoryProbe": 120.0}),
     ParameterSet(
         "coarse", "Fig. 4a physics on a coarse grid (80 nodes, rtol 1e-5) for quick runs and "
-        "tests; every bound value of motor and contact differs from the FMU defaults",
+        "tests; every bound number of motor and contact differs from the FMU defaults",
         {**_APPARATUS, **_FIG4A, "rtol": 1e-5, "radial_nodes": 80},
-        {"ConstantVelocityApproach": 100.0, "ConstantForceDrainage": 100.0}),
+        {"ConstantVelocityApproach": 100.0, "ConstantForceDrainage": 100.0,
+         "OscillatoryProbe": 100.0}),
 )}
 
 
@@ -302,6 +321,13 @@ class SystemSpec:
 
 #: Constant-force set point (N): the spring requests the motor stop at F >= 150 uN.
 STOP_FORCE = 150e-6
+#: The OscillatoryProbe's oscillation (SI): X(t) = V t + a sin(2 pi f t), a = 2 nm, f = 0.2 Hz
+#: (50 communication steps of 0.1 s per period).
+PROBE_AMPLITUDE = 2e-9
+PROBE_FREQUENCY = 0.2
+#: The OscillatoryProbe's motor program (the DriveMotor ``program`` parameter).
+PROBE_PROGRAM = (f"oscillation = {{amplitude = {PROBE_AMPLITUDE!r}, "
+                 f"frequency = {PROBE_FREQUENCY!r}}}")
 
 SYSTEMS: dict[str, SystemSpec] = {s.name: s for s in (
     SystemSpec("ConstantVelocityApproach",
@@ -313,6 +339,12 @@ SYSTEMS: dict[str, SystemSpec] = {s.name: s for s in (
                "the spring's stop_request stops the motor (latched) and the film drains at "
                "nearly constant force; motor -> contact -> spring -> motor",
                {"stop_force": STOP_FORCE}),
+    SystemSpec("OscillatoryProbe",
+               "Oscillatory probe: the motor approaches at V with a 2 nm, 0.2 Hz sinusoidal "
+               "oscillation superposed (DriveMotor program), the film answers with an "
+               "oscillating force; motor -> contact -> spring -> motor (stop_force = 1e300, "
+               "never)",
+               {"stop_force": NEVER, "motor_program": PROBE_PROGRAM}),
 )}
 
 

@@ -4,17 +4,20 @@ Engines
 -------
 * ``libcosim`` (libcosimpy 0.0.6, the Open Simulation Platform's libcosim 0.11): loads the
   chosen variant ``<set>.ssd`` (or ``SystemStructure.ssd``) of the extracted archive and applies
-  its component-level ParameterBindings itself. Fixed-step Jacobi master: every FMU steps from
+  its component-level ParameterBindings itself (String values included: the DriveMotor's
+  ``program`` in ``OscillatoryProbe``). Fixed-step Jacobi master: every FMU steps from
   ``t_k`` with the inputs transferred at ``t_k``, then all outputs are transferred. The initial
   outputs are propagated during initialisation, so the first step already sees the motor's
-  velocity. The step size is always passed explicitly (libcosimpy segfaults without one).
+  velocity (and the drainage FMU builds its solver with it: with a program that starts with an
+  oscillation, ``V + a omega`` rather than the bound start value). The step size is always
+  passed explicitly (libcosimpy segfaults without one).
 * ``fmpy`` (``fmpy.ssp.simulate_ssp``): fixed-step Jacobi as well, but it ignores
   ParameterBindings, so the chosen set's ``.ssv`` files are read here and passed as start values
   (``parameter_set=``); it never reads the initial outputs (every input is 0.0 / false during
   the first step) and labels each row one step early (row ``k`` holds the values at
   ``t_{k+1}``): the rows are relabelled here and the t = 0 row does not exist.
   String parameters cannot be set through fmpy: one whose value equals the FMU's start value is
-  skipped, any other is refused.
+  skipped, any other is refused (``OscillatoryProbe``'s ``motor.program``: use libcosim).
 * ``omsimulator`` (when the ``OMSimulator`` package is importable): the default system is
   imported, the chosen set's values are set after instantiation, and it is stepped with
   ``stepUntil``. Not installable on the development machine, hence untested.
@@ -269,7 +272,8 @@ class CosimResult:
 
     @property
     def scenario(self):
-        """The drainage scenario of this run (header of ``timeseries.csv``)."""
+        """The drainage scenario of this run (header of ``timeseries.csv``), with the motor's
+        program (segments, trajectory, oscillation) when it has one."""
         import dataclasses as dc
 
         from .fmi_support import drainage_parameters, drainage_scenario
@@ -281,11 +285,43 @@ class CosimResult:
                                                                                  62e-9))
         s = drainage_scenario(values, v0)
         end = float(self.time[-1])
+        protocol = dc.replace(s.protocol, end_time=end, output_interval=min(self.step_size, end),
+                              motor_stop_time=self.motor_stop_time, profile_times=())
         return dc.replace(s, name=f"{self.system}/{self.parameter_set}",
-                          protocol=dc.replace(s.protocol, end_time=end,
-                                              output_interval=min(self.step_size, end),
-                                              motor_stop_time=self.motor_stop_time,
-                                              profile_times=()))
+                          protocol=self._with_motor_program(protocol))
+
+    def _with_motor_program(self, protocol):
+        """``protocol`` with the motor's ``program`` (segments, trajectory, oscillation) when
+        it has one and it fits (a latched stop cannot be combined with segments or a
+        trajectory: the header then keeps the stop only)."""
+        import dataclasses as dc
+
+        from ..scenario.errors import ParameterError
+        from ..scenario.motor_program import protocol_from_program_text
+
+        motor = self.parameters.get("motor", {})
+        text = motor.get("program", "")
+        if not isinstance(text, str) or not text.strip():
+            return protocol
+        try:
+            program = protocol_from_program_text(
+                text, drive_velocity=float(motor.get("velocity", protocol.drive_velocity)))
+        except ParameterError:
+            return protocol
+        changes = {k: getattr(program, k) for k in ("segments", "trajectory",
+                                                   "trajectory_interpolation", "oscillation")}
+        if program.program_kind == "constant":
+            changes["drive_velocity"] = program.drive_velocity
+            if protocol.motor_stop_time is None:
+                changes["motor_stop_time"] = program.motor_stop_time
+        elif protocol.motor_stop_time is not None:
+            return protocol
+        else:
+            changes["drive_velocity"] = program.drive_velocity  # the default: not used
+        try:
+            return dc.replace(protocol, **changes)
+        except ParameterError:
+            return protocol
 
     # -- persistence (npz, no pickle) --------------------------------------------------------
     def save(self, path: str | os.PathLike) -> None:
@@ -458,7 +494,7 @@ def _fmpy_parameter_set(desc: SystemDescription) -> _ParamSet:
                         continue  # the FMU's own start value: nothing to set
                     raise SystemInputError(f"engine fmpy cannot set the String parameter "
                                       f"{comp}.{name} = {value!r} (fmpy.ssp sets only Real, "
-                                      "Integer and Boolean values)")
+                                      "Integer and Boolean values; use --engine libcosim)")
                 params.append(_Param(f"{comp}.{name}", value))
     return _ParamSet(params)
 

@@ -35,6 +35,7 @@ import numpy as np
 
 __all__ = [
     "TIMESERIES_COLUMNS",
+    "OPTIONAL_TIMESERIES_UNITS",
     "PROFILE_COLUMNS",
     "TIMESERIES_UNITS",
     "PROFILE_UNITS",
@@ -69,6 +70,21 @@ TIMESERIES_UNITS: dict[str, str] = {
     "motor_position": "m",
     "minimum_gap": "m",
     "minimum_gap_radius": "m",
+}
+#: Columns written after :data:`TIMESERIES_COLUMNS` when the run has them: the surface-force
+#: part of the force (scenarios with ``[surface_forces]``; the spring balances
+#: ``hydrodynamic_force + surface_force``), and for a free sphere (``apparatus.mass > 0``)
+#: its approach velocity and the energy budget (stored kinetic, elastic, spring and surface
+#: energies, the viscous dissipation and the external work since t = 0).
+OPTIONAL_TIMESERIES_UNITS: dict[str, str] = {
+    "surface_force": "N",
+    "sphere_velocity": "m/s",
+    "kinetic_energy": "J",
+    "elastic_energy": "J",
+    "spring_energy": "J",
+    "surface_energy": "J",
+    "dissipated_energy": "J",
+    "external_work": "J",
 }
 PROFILE_COLUMNS: tuple[str, ...] = ("time", "r", "gap", "pressure", "deformation")
 PROFILE_UNITS: dict[str, str] = {
@@ -133,6 +149,11 @@ def _result_lines(result: Any) -> list[str]:
         for f in dataclasses.fields(estimate):
             lines.append(f"result.error_estimate.{f.name} = "
                          f"{_toml_value(getattr(estimate, f.name))}")
+    rebound = getattr(result, "rebound", None)
+    if rebound is not None:  # a free sphere's impact (SI; NaN: not reached in the run)
+        for name in ("turning_time", "least_separation", "minimum_gap", "contact_time",
+                     "exit_velocity", "restitution"):
+            lines.append(f"result.rebound.{name} = {_toml_value(float(getattr(rebound, name)))}")
     stats = getattr(result, "stats", None) or {}
     for key, value in stats.items():
         if isinstance(value, (bool, str, int, float, np.integer, np.floating)):
@@ -160,13 +181,17 @@ def _column(obj: Any, name: str) -> np.ndarray:
 
 def write_timeseries(result: Any, path: PathLike) -> None:
     """Write ``result``'s time series to ``path`` (columns :data:`TIMESERIES_COLUMNS`, SI)."""
-    cols = [_column(result, c) for c in TIMESERIES_COLUMNS]
+    series = getattr(result, "series", None) or {}
+    names = TIMESERIES_COLUMNS + tuple(c for c in OPTIONAL_TIMESERIES_UNITS if c in series)
+    cols = [np.asarray(series[c], dtype=float).reshape(-1) if c in series
+            else _column(result, c) for c in names]
     lengths = {c.size for c in cols}
     if len(lengths) != 1:
-        sizes = ", ".join(f"{n}={c.size}" for n, c in zip(TIMESERIES_COLUMNS, cols, strict=True))
+        sizes = ", ".join(f"{n}={c.size}" for n, c in zip(names, cols, strict=True))
         raise ValueError(f"result arrays have different lengths ({sizes})")
     table = np.column_stack(cols) if cols[0].size else np.empty((0, len(cols)))
-    _write(path, "time series", TIMESERIES_UNITS, TIMESERIES_COLUMNS, result, table)
+    _write(path, "time series", {**TIMESERIES_UNITS, **OPTIONAL_TIMESERIES_UNITS}, names,
+           result, table)
 
 
 def write_profiles(result: Any, path: PathLike) -> None:

@@ -9,8 +9,11 @@ valid range.
 Symbols (Wang & Frechette 2018, eq. 1-7): ``R`` sphere radius, ``delta`` coating thickness,
 ``E`` Young's modulus, ``nu`` Poisson ratio, ``E* = E/(1 - nu^2)`` reduced modulus, ``eta``
 viscosity, ``h_s`` shifted no-slip plane, ``k`` spring constant, ``h0`` initial central gap,
-``V`` drive velocity (> 0 approach, < 0 retraction). The default :class:`Scenario` is the paper's
-Fig. 4b case.
+``V`` drive velocity (> 0 approach, < 0 retraction). Beyond the paper: ``m`` sphere mass and
+``U0`` its initial velocity (:class:`Apparatus`; ``k = None`` is no spring), and the surface
+forces of :class:`SurfaceForces` (Hamaker constant ``A``, 9-3 equilibrium gap ``z0``, Debye length,
+surface potentials ``psi1, psi2``). The default :class:`Scenario` is the paper's Fig. 4b case
+(no surface forces, a massless sphere).
 
 Field metadata (``dataclasses.fields(cls)[i].metadata``) carries the physical dimension
 (``"length"``, ``"pressure"``, ...; see :data:`drainage_model.scenario.units.DIMENSIONS`), the kind
@@ -31,6 +34,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -38,6 +43,7 @@ from .errors import ParameterError
 
 __all__ = [
     "COATING_MODELS",
+    "DOUBLE_LAYER_MODELS",
     "ON_CONTACT_CHOICES",
     "SLIP_WALLS_CHOICES",
     "DEFAULT_ACCURACY",
@@ -46,6 +52,8 @@ __all__ = [
     "MAX_RADIAL_NODES",
     "MIN_RADIAL_NODES",
     "MAX_GAP_TO_RADIUS",
+    "MAX_SURFACE_POTENTIAL",
+    "MAX_VALENCE",
     "DEFAULT_OUTER_RADIUS_FACTOR",
     "DEFAULT_OUTPUT_INTERVAL",
     "FIG4B_PROFILE_TIMES",
@@ -53,6 +61,12 @@ __all__ = [
     "Coating",
     "Fluid",
     "Apparatus",
+    "SurfaceForces",
+    "DEFAULT_DRIVE_VELOCITY",
+    "SEGMENT_KINDS",
+    "TRAJECTORY_INTERPOLATIONS",
+    "Oscillation",
+    "segment_breakpoints",
     "Protocol",
     "Numerics",
     "Scenario",
@@ -63,6 +77,14 @@ __all__ = [
 COATING_MODELS = ("layered", "half_space", "rigid")
 SLIP_WALLS_CHOICES = ("one", "both")
 ON_CONTACT_CHOICES = ("stop", "continue")
+#: ``surface_forces.double_layer``: how two charged surfaces interact across the electrolyte
+#: (see :class:`SurfaceForces` and :mod:`drainage_model.physics.surface_forces`).
+DOUBLE_LAYER_MODELS = ("superposition", "constant_potential", "constant_charge")
+#: Largest ``|psi|`` of a surface potential (V): far beyond what Poisson-Boltzmann describes
+#: (|z e psi / kT| = 39 at 25 degC), so a larger value is a unit slip ("-50" for "-50 mV").
+MAX_SURFACE_POTENTIAL = 1.0
+#: Largest valence ``z`` of the symmetric z:z salt.
+MAX_VALENCE = 4
 
 MIN_RADIAL_NODES = 20
 #: Default target error of h(r, t) in the contact zone (m): well below what interferometry
@@ -84,6 +106,15 @@ DEFAULT_OUTPUT_INTERVAL = 0.5
 #: Profile times of the built-in Fig. 4b scenario (:meth:`Scenario.default`), the paper's
 #: Fig. 5b; not a default of :class:`Protocol` (a shorter run would be invalid).
 FIG4B_PROFILE_TIMES: tuple[float, ...] = (71.2,)
+#: ``Protocol.drive_velocity`` default (Fig. 4b, 62 nm/s); a motor program (``segments`` or
+#: ``trajectory``) needs this default (the shorthand is then unused).
+DEFAULT_DRIVE_VELOCITY = 62e-9
+#: Kinds of ``Protocol.segments`` entries, as stored: ``("velocity", V, duration)``,
+#: ``("hold", duration)``, ``("to_position", X, speed)``.
+SEGMENT_KINDS = ("velocity", "hold", "to_position")
+#: ``Protocol.trajectory_interpolation``: ``"linear"`` (a position column, linear in position
+#: between the rows) or ``"previous"`` (a velocity column held from each row to the next).
+TRAJECTORY_INTERPOLATIONS = ("linear", "previous")
 
 def _meta(dimension: str | None, kind: str, doc: str, **extra: Any) -> dict[str, Any]:
     return {"dimension": dimension, "kind": kind, "doc": doc, **extra}
@@ -312,30 +343,445 @@ class Fluid:
 
 @dataclass(frozen=True)
 class Apparatus:
-    """The surface force apparatus: cantilever spring and starting gap (eq. 6).
+    """The surface force apparatus: cantilever spring, starting gap and the sphere (eq. 6).
 
-    ``spring_constant = inf`` means prescribed motion (the gap follows the motor exactly).
+    ``spring_constant = inf`` means prescribed motion (the gap follows the motor exactly);
+    ``spring_constant = None`` (TOML ``"none"``) means no spring and no motor: a free sphere,
+    which needs a ``mass > 0`` (and, at the :class:`Scenario` level, ``protocol.drive_velocity
+    = 0`` and no ``motor_stop_time``).
+
+    ``mass`` ``m`` (kg): 0 (the default) is the paper's massless, quasi-static sphere (the
+    spring balances the film force at every instant); ``m > 0`` adds inertia, ``m dU/dt =
+    F_spring + F_applied - F_film`` with ``U = -dD/dt`` the approach velocity, starting at
+    ``initial_velocity`` (> 0 approach; must be 0 for a massless sphere, which has no velocity
+    of its own). A mass needs a spring that can deflect: with ``spring_constant = inf`` the
+    sphere is carried by the motor and a mass would have no effect, so that is refused.
+    ``applied_force`` (N): a constant force pushing the sphere toward the flat (e.g. its
+    buoyant weight ``(4/3) pi R^3 (rho_s - rho_f) g``; < 0 pulls it away); it has no effect
+    under prescribed motion.
     """
 
-    spring_constant: float = field(
+    spring_constant: float | None = field(
         default=165.3,
-        metadata=_meta("stiffness", "quantity", "spring constant k (inf: prescribed motion)",
-                       **_band(1e-4, 1e7, "1e-4 to 1e7 N/m, or inf")),
+        metadata=_meta("stiffness", "quantity",
+                       "spring constant k (inf: prescribed motion; none: no spring, a free "
+                       "sphere)", optional=True,
+                       **_band(1e-4, 1e7, "1e-4 to 1e7 N/m, inf or none")),
     )
     initial_gap: float = field(
         default=1974e-9, metadata=_meta("length", "quantity", "initial central gap h0",
                                         **_band(1e-10, 1e-3, "0.1 nm to 1 mm", "nm"))
     )
+    mass: float = field(
+        default=0.0,
+        metadata=_meta("mass", "quantity", "sphere mass m (0: massless, quasi-static sphere)",
+                       **_band(1e-9, 10.0, "1 µg to 10 kg, or 0", "g")),
+    )
+    initial_velocity: float = field(
+        default=0.0,
+        metadata=_meta("velocity", "quantity",
+                       "initial approach velocity U0 of the sphere (> 0 approach; needs a "
+                       "mass > 0)", **_band(1e-15, 10.0, "1 fm/s to 10 m/s, or 0", "mm/s")),
+    )
+    applied_force: float = field(
+        default=0.0,
+        metadata=_meta("force", "quantity",
+                       "constant force on the sphere toward the flat (e.g. buoyant weight)",
+                       **_band(1e-12, 10.0, "1 pN to 10 N, or 0", "mN")),
+    )
 
     def __post_init__(self) -> None:
-        _set(self, "spring_constant",
-             _positive("apparatus.spring_constant", self.spring_constant, "N/m", hi_incl=True))
+        k = _positive("apparatus.spring_constant", self.spring_constant, "N/m", hi_incl=True,
+                      optional=True)
+        _set(self, "spring_constant", k)
         _set(self, "initial_gap", _positive("apparatus.initial_gap", self.initial_gap, "m"))
+        m = _nonnegative("apparatus.mass", self.mass, "kg")
+        assert m is not None
+        _set(self, "mass", m)
+        if k is None and m == 0.0:
+            raise ParameterError(
+                "apparatus.mass", m, "(0, inf)", unit="kg",
+                requirement="must be > 0 kg with apparatus.spring_constant = none (a sphere on "
+                            "no spring needs a mass > 0: a massless sphere with no spring has "
+                            "no equation of motion)",
+            )
+        if k is not None and math.isinf(k) and m > 0.0:
+            raise ParameterError(
+                "apparatus.mass", m, "[0, 0]", unit="kg",
+                requirement="must be 0 kg with apparatus.spring_constant = inf (prescribed "
+                            "motion carries the sphere with the motor, so a mass has no "
+                            "effect; give a finite spring_constant, or none for a free sphere)",
+            )
+        u0 = _number("apparatus.initial_velocity", self.initial_velocity, "m/s")
+        if m == 0.0 and u0 != 0.0:
+            raise ParameterError(
+                "apparatus.initial_velocity", u0, "[0, 0]", unit="m/s",
+                requirement="must be 0 m/s for a massless sphere (apparatus.mass = 0: only a "
+                            "sphere with inertia has a velocity of its own; set apparatus.mass)",
+            )
+        _set(self, "initial_velocity", u0)
+        _set(self, "applied_force",
+             _number("apparatus.applied_force", self.applied_force, "N"))
 
     @property
     def prescribed_motion(self) -> bool:
-        """True for an infinitely stiff spring."""
-        return math.isinf(self.spring_constant)
+        """True for an infinitely stiff spring (not for no spring, ``None``)."""
+        return self.spring_constant is not None and math.isinf(self.spring_constant)
+
+    @property
+    def free_sphere(self) -> bool:
+        """True for a sphere with inertia (``mass > 0``), with or without a spring."""
+        return self.mass > 0.0
+
+
+@dataclass(frozen=True)
+class SurfaceForces:
+    """Surface forces across the film: a disjoining pressure ``Pi(h)`` of the true gap ``h``
+    (> 0 repulsive), added to the film pressure in the normal stress on the coating. All off
+    by default (the paper's model has none); the equations are in
+    :mod:`drainage_model.physics.surface_forces`.
+
+    van der Waals: ``hamaker_constant`` ``A`` (J; > 0 attractive, < 0 repulsive, 0: none),
+    ``Pi = -A/(6 pi h^3)``; ``retardation_length`` ``lambda`` (m; ``None``: non-retarded) uses
+    Gregory's (1981) retarded form (``lambda ~ 100 nm``); ``equilibrium_gap`` ``z0`` (m;
+    ``None``: none) adds the repulsive core of the 9-3 law, ``Pi = (A/6 pi h^3)[(z0/h)^6 - 1]``,
+    so that the gap cannot close (adhesion energy ``A/(16 pi z0^2)``). The core regularises an
+    attraction only: ``z0`` with ``A < 0`` is refused.
+
+    Electrical double layer: ``surface_potentials`` ``[psi1, psi2]`` (V, each in [-1, 1] V;
+    empty: none) of the two surfaces across a symmetric ``valence``:``valence`` salt, screened
+    over the Debye length, given either directly (``debye_length``) or from the salt
+    (``salt_concentration`` in mol/m^3, "1 mM" = 1 mol/m^3, with ``temperature`` and
+    ``relative_permittivity``), not both. ``double_layer``: ``"superposition"`` (weak overlap,
+    any potentials), ``"constant_potential"`` or ``"constant_charge"`` (linearised
+    Poisson-Boltzmann, Hogg-Healy-Fuerstenau). A screening length without potentials is legal
+    and gives no force.
+    """
+
+    hamaker_constant: float = field(
+        default=0.0,
+        metadata=_meta("energy", "quantity",
+                       "Hamaker constant A (> 0 attractive van der Waals, < 0 repulsive, "
+                       "0: none)", **_band(1e-22, 1e-17, "1e-22 to 1e-17 J", "zJ")),
+    )
+    retardation_length: float | None = field(
+        default=None,
+        metadata=_meta("length", "quantity",
+                       "retardation length lambda of van der Waals, Gregory 1981 (none: "
+                       "non-retarded)", optional=True,
+                       **_band(1e-9, 1e-5, "1 nm to 10 µm (typically 100 nm)", "nm")),
+    )
+    equilibrium_gap: float | None = field(
+        default=None,
+        metadata=_meta("length", "quantity",
+                       "equilibrium gap z0 of the 9-3 law repulsive core (none: no core)",
+                       optional=True, **_band(1e-11, 1e-8, "0.01 to 10 nm", "nm")),
+    )
+    debye_length: float | None = field(
+        default=None,
+        metadata=_meta("length", "quantity",
+                       "Debye screening length 1/kappa (none: from salt_concentration)",
+                       optional=True, **_band(1e-10, 1e-6, "0.1 nm to 1 µm", "nm")),
+    )
+    salt_concentration: float | None = field(
+        default=None,
+        metadata=_meta("concentration", "quantity",
+                       "concentration of the z:z salt (none: debye_length given)",
+                       optional=True, **_band(1e-3, 5e3, "1 µM to 5 M", "mM")),
+    )
+    valence: int = field(
+        default=1,
+        metadata=_meta(None, "int", f"valence z of the symmetric z:z salt (1 to {MAX_VALENCE})"),
+    )
+    temperature: float = field(
+        default=298.15,
+        metadata=_meta("temperature", "quantity", "temperature T of the electrolyte",
+                       **_band(150.0, 600.0, "150 to 600 K")),
+    )
+    relative_permittivity: float = field(
+        default=78.4,
+        metadata=_meta("dimensionless", "number",
+                       "relative permittivity of the liquid (water: 78.4 at 25 degC)",
+                       **_band(1.0, 1000.0, "1 to 1000")),
+    )
+    surface_potentials: tuple[float, ...] = field(
+        default=(),
+        metadata=_meta("potential", "quantity_list",
+                       "surface potentials [psi1, psi2] of sphere and flat (default none: no "
+                       "double layer)", **_band(1e-4, 0.3, "0.1 to 300 mV", "mV")),
+    )
+    double_layer: str = field(
+        default="superposition",
+        metadata=_meta(None, "choice", "double-layer interaction model",
+                       choices=DOUBLE_LAYER_MODELS),
+    )
+
+    def __post_init__(self) -> None:
+        a = _number("surface_forces.hamaker_constant", self.hamaker_constant, "J")
+        _set(self, "hamaker_constant", a)
+        _set(self, "retardation_length",
+             _positive("surface_forces.retardation_length", self.retardation_length, "m",
+                       optional=True))
+        z0 = _positive("surface_forces.equilibrium_gap", self.equilibrium_gap, "m",
+                       optional=True)
+        if z0 is not None and a is not None and a < 0.0:
+            raise ParameterError(
+                "surface_forces.equilibrium_gap", z0, "none", unit="m",
+                requirement=f"must be none with surface_forces.hamaker_constant = {a!r} J < 0 "
+                            "(the 9-3 repulsive core regularises an attraction; a repulsive "
+                            "van der Waals force needs none)",
+                valid_label="values",
+            )
+        _set(self, "equilibrium_gap", z0)
+        debye = _positive("surface_forces.debye_length", self.debye_length, "m", optional=True)
+        salt = _positive("surface_forces.salt_concentration", self.salt_concentration,
+                         "mol/m^3", optional=True)
+        if debye is not None and salt is not None:
+            raise ParameterError(
+                "surface_forces.debye_length", debye, "none when salt_concentration is given",
+                unit="m", valid_label="values",
+                requirement=f"must not be given together with surface_forces."
+                            f"salt_concentration = {salt!r} mol/m^3 (the Debye length follows "
+                            "from the salt: give one of the two)",
+            )
+        _set(self, "debye_length", debye)
+        _set(self, "salt_concentration", salt)
+        _set(self, "valence", _integer("surface_forces.valence", self.valence, 1, MAX_VALENCE,
+                                       note="a symmetric z:z salt"))
+        _set(self, "temperature",
+             _positive("surface_forces.temperature", self.temperature, "K"))
+        _set(self, "relative_permittivity",
+             _positive("surface_forces.relative_permittivity", self.relative_permittivity, ""))
+        psi = self._validated_potentials()
+        if psi and debye is None and salt is None:
+            raise ParameterError(
+                "surface_forces.surface_potentials", psi,
+                "none, or two potentials with surface_forces.debye_length or "
+                "surface_forces.salt_concentration", valid_label="values",
+                requirement="need a screening length: give surface_forces.debye_length or "
+                            "surface_forces.salt_concentration (a double layer without an "
+                            "electrolyte is not defined)",
+            )
+        _set(self, "surface_potentials", psi)
+        _set(self, "double_layer", _choice("surface_forces.double_layer", self.double_layer,
+                                           DOUBLE_LAYER_MODELS))
+
+    def _validated_potentials(self) -> tuple[float, ...]:
+        raw = self.surface_potentials
+        name = "surface_forces.surface_potentials"
+        lim = _fnum(MAX_SURFACE_POTENTIAL)
+        valid = f"none, or two potentials [psi1, psi2] in [-{lim}, {lim}] V"
+        if isinstance(raw, (str, bytes)) or not hasattr(raw, "__iter__"):
+            raise ParameterError(name, raw, valid, valid_label="values",
+                                 requirement="must be a list of two potentials")
+        values = list(raw)
+        if len(values) not in (0, 2):
+            raise ParameterError(
+                name, values, valid, valid_label="values",
+                requirement=f"must have exactly 2 values [psi1, psi2] (sphere, flat), got "
+                            f"{len(values)}",
+            )
+        out = []
+        for i, value in enumerate(values):
+            v = _number(f"{name}[{i}]", value, "V", lo=-MAX_SURFACE_POTENTIAL,
+                        hi=MAX_SURFACE_POTENTIAL, hi_incl=True,
+                        note="a surface potential is at most about 0.3 V; check the unit, "
+                             "e.g. \"-50 mV\"")
+            assert v is not None
+            out.append(v)
+        return tuple(out)
+
+    @property
+    def van_der_waals(self) -> bool:
+        """True if the van der Waals force is on (``hamaker_constant != 0``)."""
+        return self.hamaker_constant != 0.0
+
+    @property
+    def electric_double_layer(self) -> bool:
+        """True if the double-layer force is on (surface potentials given)."""
+        return len(self.surface_potentials) == 2
+
+    @property
+    def active(self) -> bool:
+        """True if any surface force is on (van der Waals or double layer)."""
+        return self.van_der_waals or self.electric_double_layer
+
+
+# --------------------------------------------------------------------------- motor programs
+def _si(name: str, value: Any, dimension: str) -> Any:
+    """A unit string (``"62 nm/s"``) as its SI float; numbers and anything else unchanged
+    (the range checks follow)."""
+    if isinstance(value, str):
+        from .units import to_si
+
+        return to_si(value, dimension, name)
+    return value
+
+
+@dataclass(frozen=True)
+class Oscillation:
+    """A sinusoidal motor oscillation superposed on the motor program:
+    ``X(t) = X_program(t) + amplitude * sin(2 pi frequency t + phase)``.
+
+    ``amplitude`` (m, > 0), ``frequency`` (Hz, > 0, the ordinary frequency, not the angular
+    one), ``phase`` (rad, finite, default 0). With a phase the motor does not start at 0:
+    ``X(0) = amplitude * sin(phase)`` (the gap starts at ``h0 - X(0)``). Unit strings are
+    accepted (``"1 nm"``, ``"10 Hz"``, ``"90 deg"``; a converted value is rounded to 15
+    significant digits).
+    """
+
+    amplitude: float = field(
+        metadata=_meta("length", "quantity", "oscillation amplitude a (> 0)"))
+    frequency: float = field(
+        metadata=_meta("Hz", "quantity", "oscillation frequency f in Hz (> 0)"))
+    phase: float = field(
+        default=0.0, metadata=_meta("rad", "quantity", "oscillation phase in rad (default 0)"))
+
+    def __post_init__(self) -> None:
+        name = "protocol.oscillation"
+        _set(self, "amplitude", _positive(f"{name}.amplitude",
+                                          _si(f"{name}.amplitude", self.amplitude, "length"),
+                                          "m"))
+        _set(self, "frequency", _positive(f"{name}.frequency",
+                                          _si(f"{name}.frequency", self.frequency, "Hz"), "Hz"))
+        _set(self, "phase", _number(f"{name}.phase", _si(f"{name}.phase", self.phase, "rad"),
+                                    "rad"))
+
+    @property
+    def angular_frequency(self) -> float:
+        """``omega = 2.0 * math.pi * frequency`` (rad/s), exactly as the motor program uses
+        it."""
+        return 2.0 * math.pi * self.frequency
+
+    @classmethod
+    def from_value(cls, value: Any) -> Oscillation | None:
+        """An :class:`Oscillation` from itself, ``None`` (or ``"none"``) or a table
+        ``{amplitude = ..., frequency = ..., phase = ...}`` (unit strings or SI numbers)."""
+        name = "protocol.oscillation"
+        if value is None or isinstance(value, cls):
+            return value
+        if isinstance(value, str) and value.strip().lower() == "none":
+            return None
+        valid = "none, or a table {amplitude = \"1 nm\", frequency = \"10 Hz\", phase = 0}"
+        if not isinstance(value, Mapping):
+            raise ParameterError(name, value, valid, valid_label="values",
+                                 requirement="must be a table with amplitude and frequency")
+        keys = [f.name for f in fields(cls)]
+        for key in value:
+            if key not in keys:
+                raise ParameterError(f"{name}.{key}", value[key], ", ".join(keys),
+                                     valid_label="keys",
+                                     requirement=f"is not a key of {name} (keys: "
+                                                 f"{', '.join(keys)})")
+        for key in ("amplitude", "frequency"):
+            if value.get(key) is None:
+                raise ParameterError(f"{name}.{key}", None, valid, valid_label="values",
+                                     requirement="must be given")
+        phase = value.get("phase")
+        return cls(value["amplitude"], value["frequency"], 0.0 if phase is None else phase)
+
+
+_SEGMENT_FORMS = ('{velocity = "62 nm/s", duration = "30 s"}, {hold = "10 s"} or '
+                  '{to_position = "0 nm", velocity = "100 nm/s"}')
+_SEGMENT_KEYS = {frozenset({"velocity", "duration"}): "velocity",
+                 frozenset({"hold"}): "hold",
+                 frozenset({"to_position", "velocity"}): "to_position"}
+
+
+def _segment(i: int, raw: Any) -> tuple:
+    """One entry of ``protocol.segments`` in its stored form (SI): ``("velocity", V,
+    duration)``, ``("hold", duration)`` or ``("to_position", X, speed)``; the table form
+    (TOML), the stored form itself and lists (a CSV header) are accepted."""
+    name = f"protocol.segments[{i}]"
+    if isinstance(raw, Mapping):
+        kind = _SEGMENT_KEYS.get(frozenset(raw))
+        if kind is None:  # name the missing or the extra key of the form meant
+            meant = ("hold" if "hold" in raw else "to_position" if "to_position" in raw
+                     else "velocity" if {"velocity", "duration"} & set(raw) else None)
+            if meant is None:
+                raise ParameterError(name, dict(raw), _SEGMENT_FORMS, valid_label="forms",
+                                     requirement=f"has the keys {sorted(map(str, raw))}: a "
+                                                 "segment is one of the valid forms")
+            keys = next(k for k, v in _SEGMENT_KEYS.items() if v == meant)
+            extra = sorted(str(k) for k in raw if k not in keys)
+            if extra:
+                raise ParameterError(f"{name}.{extra[0]}", raw[extra[0]], ", ".join(sorted(
+                    keys)), valid_label="keys", requirement=f"is not a key of a {meant!r} "
+                    f"segment (valid forms {_SEGMENT_FORMS})")
+            missing = sorted(keys - set(raw))[0]
+            raise ParameterError(f"{name}.{missing}", None, _SEGMENT_FORMS,
+                                 valid_label="forms",
+                                 requirement=f"must be given (a {meant!r} segment)")
+        if kind == "velocity":
+            values = (raw["velocity"], raw["duration"])
+        elif kind == "hold":
+            values = (raw["hold"],)
+        else:
+            values = (raw["to_position"], raw["velocity"])
+    elif isinstance(raw, (tuple, list)) and raw and raw[0] in SEGMENT_KINDS:
+        kind, values = raw[0], tuple(raw[1:])
+        if len(values) != (1 if kind == "hold" else 2):
+            raise ParameterError(name, list(raw), _SEGMENT_FORMS, valid_label="forms",
+                                 requirement=f"has {len(values)} values after {kind!r}")
+    else:
+        raise ParameterError(name, raw, _SEGMENT_FORMS, valid_label="forms",
+                             requirement="must be a table, one of the valid forms")
+    if kind == "hold":
+        duration = _positive(f"{name}.hold", _si(f"{name}.hold", values[0], "time"), "s")
+        return ("hold", duration)
+    if kind == "velocity":
+        v = _number(f"{name}.velocity", _si(f"{name}.velocity", values[0], "velocity"), "m/s")
+        duration = _positive(f"{name}.duration", _si(f"{name}.duration", values[1], "time"),
+                             "s")
+        return ("velocity", v, duration)
+    x = _number(f"{name}.to_position", _si(f"{name}.to_position", values[0], "length"), "m")
+    speed = _number(f"{name}.velocity", _si(f"{name}.velocity", values[1], "velocity"), "m/s")
+    if speed == 0.0:
+        raise ParameterError(f"{name}.velocity", speed, "(-inf, 0) or (0, inf)", unit="m/s",
+                             requirement="must not be 0 m/s (a move to a position needs a "
+                                         "speed; its sign is taken from the direction)")
+    return ("to_position", x, abs(speed))
+
+
+def segment_breakpoints(segments: tuple[tuple, ...]) -> tuple[list[float], list[float],
+                                                                list[float]]:
+    """The motion of validated ``segments`` from ``X(0) = 0``: breakpoint times ``t_0 = 0 <
+    t_1 < ...``, the positions there and the velocity from each breakpoint to the next, one
+    entry per segment plus the end of the last (whose velocity is 0: the motor holds after
+    the program). Positions accumulate as a velocity-driven motor does, ``X_{k+1} = X_k + V_k
+    (t_{k+1} - t_k)``, so a ``to_position`` segment ends at its target to rounding. Raises
+    :class:`ParameterError` for a ``to_position`` segment that does not move or a segment too
+    short to advance the time."""
+    times, positions, velocities = [0.0], [0.0], []
+    for i, seg in enumerate(segments):
+        name = f"protocol.segments[{i}]"
+        t, x = times[-1], positions[-1]
+        if seg[0] == "velocity":
+            v, t_next = seg[1], t + seg[2]
+            key, value, unit = "duration", seg[2], "s"
+        elif seg[0] == "hold":
+            v, t_next = 0.0, t + seg[1]
+            key, value, unit = "hold", seg[1], "s"
+        else:
+            target, speed = seg[1], seg[2]
+            if target == x:
+                raise ParameterError(f"{name}.to_position", target, f"!= {x!r} m", unit="m",
+                                     requirement=f"must differ from the motor position X = "
+                                                 f"{x!r} m where the segment starts (a move "
+                                                 "needs a distance; use hold to wait)")
+            v = speed if target > x else -speed
+            t_next = t + abs(target - x) / speed
+            key, value, unit = "to_position", target, "m"
+        if not (t_next > t and math.isfinite(t_next)):
+            raise ParameterError(f"{name}.{key}", value, "a segment that advances the time",
+                                 unit=unit, valid_label="values",
+                                 requirement=f"gives a segment too short to advance the time "
+                                             f"from t = {t!r} s (or an infinite one)")
+        velocities.append(v)
+        times.append(t_next)
+        positions.append(x + v * (t_next - t))
+    velocities.append(0.0)
+    return times, positions, velocities
 
 
 @dataclass(frozen=True)
@@ -351,10 +797,40 @@ class Protocol:
     :data:`DEFAULT_OUTPUT_INTERVAL` = 0.5 s, or ``end_time`` if that is shorter (the stored
     value is always a number), and ``profile_times`` defaults to none. (The built-in Fig. 4b
     scenario, :meth:`Scenario.default`, asks for :data:`FIG4B_PROFILE_TIMES`.)
+
+    Motor programs (positions are the motor displacement ``X``, m, positive = toward the
+    coating, ``X(0) = 0``; :func:`drainage_model.scenario.motor_program.motor_program_for`
+    turns a protocol into its piecewise-linear
+    :class:`~drainage_model.scenario.motor_program.MotorProgram`):
+
+    * the shorthand ``drive_velocity`` + ``motor_stop_time`` (``X = V t``, then ``V t_stop``);
+    * ``segments``: a sequence of segments from ``t = 0``, each (TOML form)
+      ``{velocity = "62 nm/s", duration = "30 s"}``, ``{hold = "10 s"}`` or ``{to_position =
+      "0 nm", velocity = "100 nm/s"}`` (the speed's sign is taken from the direction; 0 is
+      refused); durations > 0. Stored in SI as ``("velocity", V, duration)``, ``("hold",
+      duration)``, ``("to_position", X, speed)`` (tuples; the table form, these tuples and
+      lists are accepted). After the last segment the motor holds;
+    * ``trajectory``: a recorded CSV (columns ``time`` and ``position`` -- or
+      ``motor_position`` -- or ``velocity``, units in the header, ``time [s],position [nm]``),
+      read when the program is built (not here: a missing file is an error then). A relative
+      path is resolved when the protocol is made: against the scenario file's folder by
+      :func:`~drainage_model.scenario.toml_io.load_scenario`, else against the working
+      directory; the absolute path is stored. ``trajectory_interpolation``: ``"linear"`` (a
+      position column, linear between the rows) or ``"previous"`` (a velocity column, each
+      row's velocity held until the next row: zero-order hold); after the last row the motor
+      holds;
+    * ``oscillation``: an :class:`Oscillation` (or a table ``{amplitude = "1 nm", frequency =
+      "10 Hz", phase = "0 rad"}``) superposed on any of these, ``X(t) = X_program(t) + a
+      sin(2 pi f t + phase)``.
+
+    ``segments``, ``trajectory`` and the shorthand are mutually exclusive: with segments or a
+    trajectory, ``drive_velocity`` must keep its default (:data:`DEFAULT_DRIVE_VELOCITY`) and
+    ``motor_stop_time`` must be none. A program may be longer than ``end_time`` (the rest is
+    not used) or end before it (the motor then holds).
     """
 
     drive_velocity: float = field(
-        default=62e-9,
+        default=DEFAULT_DRIVE_VELOCITY,
         metadata=_meta("velocity", "quantity", "motor velocity V (> 0 approach, < 0 retraction)",
                        **_band(1e-15, 1e-3, "|V| from 1 fm/s to 1 mm/s, or 0", "nm/s")),
     )
@@ -373,6 +849,31 @@ class Protocol:
         metadata=_meta("time", "quantity_list",
                        "times of the radial profiles (increasing; default none)"),
     )
+    segments: tuple[tuple, ...] = field(
+        default=(),
+        metadata=_meta(None, "segments",
+                       "piecewise motor program: velocity/duration, hold and to_position "
+                       "segments from t = 0 (default none)"),
+    )
+    trajectory: str | None = field(
+        default=None,
+        metadata=_meta(None, "path",
+                       "recorded motor trajectory, a CSV file with time and position or "
+                       "velocity columns, units in the header (none: no trajectory)",
+                       optional=True),
+    )
+    trajectory_interpolation: str = field(
+        default="linear",
+        metadata=_meta(None, "choice",
+                       "trajectory between rows: linear in position, or the previous row's "
+                       "velocity (zero-order hold)", choices=TRAJECTORY_INTERPOLATIONS),
+    )
+    oscillation: Oscillation | None = field(
+        default=None,
+        metadata=_meta(None, "oscillation",
+                       "sinusoidal oscillation a sin(2 pi f t + phase) superposed on the "
+                       "motor program (none: no oscillation)", optional=True),
+    )
 
     def __post_init__(self) -> None:
         _set(self, "drive_velocity", _number("protocol.drive_velocity", self.drive_velocity, "m/s"))
@@ -387,6 +888,71 @@ class Protocol:
         _set(self, "motor_stop_time",
              _nonnegative("protocol.motor_stop_time", self.motor_stop_time, "s", optional=True))
         _set(self, "profile_times", self._validated_profile_times(end))
+        self._validate_program()
+
+    # ------------------------------------------------------------------ the motor program
+    @property
+    def program_kind(self) -> str:
+        """``"segments"``, ``"trajectory"`` or ``"constant"`` (the shorthand ``drive_velocity``
+        + ``motor_stop_time``); an oscillation may come on top of any."""
+        if self.segments:
+            return "segments"
+        if self.trajectory is not None:
+            return "trajectory"
+        return "constant"
+
+    def _validate_program(self) -> None:
+        raw = self.segments
+        name = "protocol.segments"
+        if raw is None:
+            raw = ()
+        if isinstance(raw, (str, bytes, Mapping)) or not hasattr(raw, "__iter__"):
+            raise ParameterError(name, raw, "a list of segments such as [" + _SEGMENT_FORMS
+                                 + "]", valid_label="values",
+                                 requirement="must be a list of segments")
+        segments = tuple(_segment(i, seg) for i, seg in enumerate(raw))
+        segment_breakpoints(segments)  # raises for a segment that does not move or advance
+        _set(self, "segments", segments)
+
+        path = self.trajectory
+        if path is not None:
+            try:
+                path = os.fspath(path)
+            except TypeError:
+                path = None
+            if not isinstance(path, str) or not path.strip() or "\0" in path:
+                raise ParameterError("protocol.trajectory", self.trajectory,
+                                     "the path of a CSV file, or none", valid_label="values",
+                                     requirement="must be a file path (a non-empty string)")
+            path = os.path.abspath(os.path.expanduser(path))
+        _set(self, "trajectory", path)
+        _set(self, "trajectory_interpolation",
+             _choice("protocol.trajectory_interpolation", self.trajectory_interpolation,
+                     TRAJECTORY_INTERPOLATIONS))
+        _set(self, "oscillation", Oscillation.from_value(self.oscillation))
+
+        if segments and path is not None:
+            raise ParameterError(
+                "protocol.trajectory", path, "none when protocol.segments is given",
+                valid_label="values",
+                requirement="cannot be combined with protocol.segments (one motor program: "
+                            "segments or a recorded trajectory)")
+        if segments or path is not None:
+            which = "protocol.segments" if segments else "protocol.trajectory"
+            if self.drive_velocity != DEFAULT_DRIVE_VELOCITY:
+                raise ParameterError(
+                    "protocol.drive_velocity", self.drive_velocity,
+                    f"the default {DEFAULT_DRIVE_VELOCITY!r} m/s (not used)", unit="m/s",
+                    valid_label="value",
+                    requirement=f"cannot be combined with {which} (the shorthand program "
+                                "drive_velocity/motor_stop_time or a motor program, not both: "
+                                "remove drive_velocity, or give the velocity in the program)")
+            if self.motor_stop_time is not None:
+                raise ParameterError(
+                    "protocol.motor_stop_time", self.motor_stop_time, "none", unit="s",
+                    valid_label="values",
+                    requirement=f"cannot be combined with {which} (the motor holds after the "
+                                "last segment or row; end the program there, or add a hold)")
 
     def _validated_profile_times(self, end: float) -> tuple[float, ...]:
         raw = self.profile_times
@@ -488,9 +1054,9 @@ class DimensionlessGroups:
 
     ``T = delta / sqrt(R h0)`` (``None`` unless layered), ``kappa = eta |V| R^{3/2} /
     (E* h0^{5/2})`` (``None`` for rigid), ``beta = k h0^2 / (6 pi eta R^2 |V|)`` (``None`` for
-    ``k = inf`` or ``V = 0``), ``hs_hat = h_s / h0``. Scales: ``length_scale = sqrt(R h0)``
-    (radial), ``time_scale = h0 / |V|`` (``None`` for ``V = 0``), ``pressure_scale = eta R |V| /
-    h0^2``.
+    ``k = inf``, no spring or ``V = 0``), ``hs_hat = h_s / h0``. Scales: ``length_scale =
+    sqrt(R h0)`` (radial), ``time_scale = h0 / |V|`` (``None`` for ``V = 0``), ``pressure_scale
+    = eta R |V| / h0^2``.
     """
 
     T: float | None
@@ -510,6 +1076,7 @@ SECTIONS: dict[str, type] = {
     "coating": Coating,
     "fluid": Fluid,
     "apparatus": Apparatus,
+    "surface_forces": SurfaceForces,
     "protocol": Protocol,
     "numerics": Numerics,
 }
@@ -522,14 +1089,17 @@ class Scenario:
     eta = 0.2 Pa s, k = 165.3 N/m, h_s = 35 nm, 120 s, output every 0.5 s, profile at 71.2 s
     (the profile time belongs to this built-in case: a bare ``Protocol()`` asks for none).
 
-    Cross-field checks: ``r_max <= R`` (the paraboloid needs r < R) and ``h0 <= 0.01 R``
-    (lubrication, :data:`MAX_GAP_TO_RADIUS`).
+    Cross-field checks: ``r_max <= R`` (the paraboloid needs r < R), ``h0 <= 0.01 R``
+    (lubrication, :data:`MAX_GAP_TO_RADIUS`), and a sphere on no spring
+    (``apparatus.spring_constant = None``) has no motor: ``protocol.drive_velocity = 0`` and no
+    ``protocol.motor_stop_time``.
     """
 
     geometry: Geometry = field(default_factory=Geometry)
     coating: Coating = field(default_factory=Coating)
     fluid: Fluid = field(default_factory=Fluid)
     apparatus: Apparatus = field(default_factory=Apparatus)
+    surface_forces: SurfaceForces = field(default_factory=SurfaceForces)
     protocol: Protocol = field(default_factory=lambda: Protocol(profile_times=FIG4B_PROFILE_TIMES))
     numerics: Numerics = field(default_factory=Numerics)
     name: str = "fig4b"
@@ -561,6 +1131,26 @@ class Scenario:
                 requirement=f"must be <= {MAX_GAP_TO_RADIUS:g} * geometry.sphere_radius = "
                             f"{gap_limit:.6g} m (lubrication needs h0 << R; check the unit)",
             )
+        if self.apparatus.spring_constant is None:
+            no_motor = ("(a sphere on no spring has no motor: apparatus.spring_constant = none; "
+                        "drive a free sphere by apparatus.initial_velocity or "
+                        "apparatus.applied_force)")
+            for key in ("segments", "trajectory", "oscillation"):
+                program = getattr(self.protocol, key)
+                if program:
+                    raise ParameterError(
+                        f"protocol.{key}", program, "none", valid_label="values",
+                        requirement="must be none " + no_motor)
+            if self.protocol.drive_velocity != 0.0:
+                raise ParameterError(
+                    "protocol.drive_velocity", self.protocol.drive_velocity, "[0, 0]",
+                    unit="m/s", requirement="must be 0 m/s " + no_motor,
+                )
+            if self.protocol.motor_stop_time is not None:
+                raise ParameterError(
+                    "protocol.motor_stop_time", self.protocol.motor_stop_time, "none",
+                    unit="s", valid_label="values", requirement="must be none " + no_motor,
+                )
 
     @classmethod
     def default(cls) -> Scenario:
@@ -579,12 +1169,14 @@ class Scenario:
         eta = self.fluid.viscosity
         k = self.apparatus.spring_constant
         speed = abs(self.protocol.drive_velocity)
+        if self.apparatus.free_sphere and self.apparatus.initial_velocity:
+            speed = abs(self.apparatus.initial_velocity)  # a free sphere's own speed scale
         c = self.coating
         T = c.thickness / math.sqrt(R * h0) if c.model == "layered" and c.thickness else None
         e_star = c.reduced_modulus
         kappa = None if math.isinf(e_star) else eta * speed * R**1.5 / (e_star * h0**2.5)
         beta = None
-        if speed > 0.0 and math.isfinite(k):
+        if speed > 0.0 and k is not None and math.isfinite(k):
             beta = k * h0**2 / (6.0 * math.pi * eta * R**2 * speed)
         return DimensionlessGroups(
             T=T,

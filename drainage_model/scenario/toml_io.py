@@ -19,14 +19,34 @@ valid file invalid; quantities are numbers in SI or strings with units)::
     slip_length = "0 nm"               # Navier slip
     slip_walls = "both"                # "one" | "both"
     [apparatus]
-    spring_constant = "165.3 N/m"      # "inf": prescribed motion
-    initial_gap = "1974 nm"
+    spring_constant = "165.3 N/m"      # "inf": prescribed motion; "none": no spring (free
+    initial_gap = "1974 nm"            #  sphere: needs a mass, and has no motor)
+    mass = "0 g"                       # > 0: a sphere with inertia
+    initial_velocity = "0 mm/s"        # with a mass only (> 0 approach)
+    applied_force = "0 mN"             # constant force toward the flat (e.g. buoyant weight)
+    [surface_forces]                   # all off by default
+    hamaker_constant = "4e-19 J"       # van der Waals, > 0 attractive (0: none)
+    retardation_length = "100 nm"      # optional: Gregory's retarded form (default none)
+    equilibrium_gap = "0.3 nm"         # optional: 9-3 law repulsive core (default none)
+    salt_concentration = "1 mM"        # or debye_length = "9.6 nm", not both
+    valence = 1                        # z of the symmetric z:z salt
+    temperature = "25 degC"
+    relative_permittivity = 78.4
+    surface_potentials = ["-50 mV", "-50 mV"]  # sphere, flat (default none: no double layer)
+    double_layer = "superposition"     # | "constant_potential" | "constant_charge"
     [protocol]
     drive_velocity = "62 nm/s"
     motor_stop_time = "50 s"           # optional: constant-force drainage afterwards
     end_time = "120 s"
     output_interval = "0.5 s"
     profile_times = ["71.2 s"]
+    # motor programs instead of drive_velocity/motor_stop_time (one of the two), see
+    # drainage_model.scenario.motor_program:
+    # segments = [{velocity = "62 nm/s", duration = "30 s"}, {hold = "10 s"},
+    #             {to_position = "0 nm", velocity = "100 nm/s"}]
+    # trajectory = "motor.csv"         # relative to this file; time + position or velocity
+    # trajectory_interpolation = "linear"  # | "previous" (a velocity column, held)
+    # oscillation = {amplitude = "1 nm", frequency = "10 Hz", phase = "0 rad"}  # on any
     [numerics]
     accuracy = "0.1 nm"                # target error of h(r, t) in the contact zone
     rtol = "auto"                      # default: chosen from accuracy (or a number)
@@ -37,8 +57,9 @@ valid file invalid; quantities are numbers in SI or strings with units)::
     max_steps = 200000
 
 With ``coating.model = "rigid"`` omitted elastic keys become ``None`` (not used); with
-``"half_space"`` an omitted thickness becomes ``None``. Optional quantities may also be given as
-the string ``"none"``.
+``"half_space"`` an omitted thickness becomes ``None``; with ``apparatus.spring_constant =
+"none"`` an omitted ``protocol.drive_velocity`` is 0 (no spring, no motor). Optional quantities
+may also be given as the string ``"none"``.
 
 Legal but suspicious input in a file gives a
 :class:`~drainage_model.scenario.errors.PlausibilityWarning` (see :func:`plausibility_messages`):
@@ -49,6 +70,9 @@ given where a scenario is expected is refused with a hint to use ``drainage swee
 The flat form (:func:`flatten_scenario`, :func:`scenario_from_flat`) uses dotted names,
 ``"geometry.sphere_radius"``, ``"coating.model"``, ..., plus ``"name"``; the FMU adapter uses
 them as its parameter names and :func:`parameter_specs` gives their units and descriptions.
+``protocol.segments`` is a tuple of stored segments (``("hold", 10.0)``, ...; tables accepted),
+and the oscillation appears by its members ``protocol.oscillation.amplitude``, ``.frequency``
+and ``.phase`` (what a sweep grid varies).
 """
 
 from __future__ import annotations
@@ -71,7 +95,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from .errors import ParameterError, PlausibilityWarning, ScenarioFileError, format_value
-from .parameters import SECTIONS, Scenario
+from .parameters import SECTIONS, Oscillation, Scenario
 from .units import DIMENSIONS, format_quantity, to_si, unit_factor
 
 __all__ = [
@@ -126,6 +150,9 @@ def _build_specs() -> dict[str, ParameterSpec]:
             meta = f.metadata
             dim = meta.get("dimension")
             name = f"{section}.{f.name}"
+            if meta.get("kind") == "oscillation":
+                specs.update(_table_specs(section, f, Oscillation))
+                continue
             specs[name] = ParameterSpec(
                 name=name,
                 section=section,
@@ -143,12 +170,37 @@ def _build_specs() -> dict[str, ParameterSpec]:
     return specs
 
 
+def _table_specs(section: str, f: dataclasses.Field, cls: type) -> dict[str, ParameterSpec]:
+    """A table-valued field (``protocol.oscillation``): its own spec (kind ``"oscillation"``,
+    the TOML key: a table, or none) and one flat spec per member (``protocol.oscillation.
+    amplitude``, ..., optional quantities; all none = no oscillation), which are what
+    :func:`parameter_specs`, :func:`flatten_scenario` and sweeps use."""
+    name = f"{section}.{f.name}"
+    out = {name: ParameterSpec(name, section, f.name, f.metadata["kind"], None, "", True, (),
+                               f.metadata.get("doc", ""), None)}
+    for member in dataclasses.fields(cls):
+        dim = member.metadata.get("dimension")
+        dotted = f"{name}.{member.name}"
+        out[dotted] = ParameterSpec(
+            name=dotted, section=section, key=f"{f.name}.{member.name}", kind="quantity",
+            dimension=dim, unit=DIMENSIONS.get(dim, dim or ""), optional=True, choices=(),
+            description=member.metadata.get("doc", "") + f" (none: no {f.name})",
+            default=None)
+    return out
+
+
 _SPECS = _build_specs()
+#: Table-valued fields (their members are the flat parameters).
+_TABLE_KINDS = ("oscillation",)
+#: Keys of [protocol] that make a motor program (no spring: no motor).
+_PROGRAM_KEYS = ("segments", "trajectory")
 
 
 def parameter_specs() -> list[ParameterSpec]:
-    """All scenario parameters in file order (``"name"`` first)."""
-    return list(_SPECS.values())
+    """All scenario parameters in file order (``"name"`` first): the flat names of
+    :func:`flatten_scenario` (a table such as ``protocol.oscillation`` by its members,
+    ``protocol.oscillation.amplitude``, ...)."""
+    return [s for s in _SPECS.values() if s.kind not in _TABLE_KINDS]
 
 
 # ------------------------------------------------------------------------------- conversion
@@ -172,15 +224,21 @@ def _convert(spec: ParameterSpec, value: Any) -> Any:
     if value is None:
         return None
     kind = spec.kind
-    if spec.optional and isinstance(value, str) and value.strip().lower() in ("none", "auto"):
-        return None  # "auto" reads better for the numerics chosen from the accuracy
+    if spec.optional and isinstance(value, str) and (
+            value.strip().lower() == "none"
+            or (value.strip().lower() == "auto" and spec.default is None)):
+        # "auto" reads better for the numerics chosen from the accuracy; it is not a word for
+        # the "none" of a parameter whose default is a value (no spring is "none", not "auto")
+        return None
     if kind in ("quantity", "number"):
         return to_si(value, spec.dimension or "dimensionless", spec.name)
     if kind == "quantity_list":
         if isinstance(value, (str, int, float)) and not isinstance(value, bool):
             value = [value]
         if not isinstance(value, (list, tuple)):
-            raise ParameterError(spec.name, value, "a list of times such as [\"71.2 s\"]",
+            example = _LIST_EXAMPLES.get(spec.dimension or "", "[\"71.2 s\"]")
+            what = "times" if spec.dimension == "time" else f"{spec.dimension} quantities"
+            raise ParameterError(spec.name, value, f"a list of {what} such as {example}",
                                  valid_label="values", requirement="must be a list")
         return tuple(to_si(v, spec.dimension or "dimensionless", f"{spec.name}[{i}]")
                      for i, v in enumerate(value))
@@ -188,6 +246,10 @@ def _convert(spec: ParameterSpec, value: Any) -> Any:
         raise ParameterError(spec.name, value, "a string", valid_label="values",
                              requirement="must be a string")
     return value  # int / choice: validated by the dataclass
+
+
+#: Example lists of the ``quantity_list`` parameters in error messages, by dimension.
+_LIST_EXAMPLES = {"time": "[\"71.2 s\"]", "potential": "[\"-50 mV\", \"-30 mV\"]"}
 
 
 def _coating_fill(converted: dict[str, Any]) -> None:
@@ -204,7 +266,8 @@ SWEEP_FILE_KEYS = ("base", "fixed", "grid", "cases")
 
 
 def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None,
-                       default_name: str | None = None, warn: bool = False) -> Scenario:
+                       default_name: str | None = None, warn: bool = False,
+                       base_dir: PathLike | None = None) -> Scenario:
     """Build a :class:`Scenario` from nested tables (the TOML layout, see module docstring).
 
     Unknown tables or keys raise :class:`ScenarioFileError` naming the key (a sweep file says
@@ -213,10 +276,12 @@ def scenario_from_dict(data: Mapping[str, Any], *, source: str | None = None,
     messages. ``default_name`` is used when ``data`` has no ``name``. With ``warn`` (what
     :func:`load_scenario` does for a user's file; off for tables a program made, such as
     :func:`scenario_to_dict` output), legal but implausible values give
-    :class:`PlausibilityWarning` (:func:`warn_implausible`).
+    :class:`PlausibilityWarning` (:func:`warn_implausible`). A relative
+    ``protocol.trajectory`` is resolved against ``base_dir`` (:func:`load_scenario`: the
+    file's folder; default: the working directory).
     """
     try:
-        scenario, given = _scenario_from_dict(data, default_name)
+        scenario, given = _scenario_from_dict(data, default_name, base_dir)
     except ParameterError as exc:
         if source:
             raise exc.with_source(source) from None
@@ -231,15 +296,25 @@ def _defaulted(exc: ParameterError, given: Mapping[str, Any]) -> ParameterError:
     this combination, e.g. the default h0 = 1974 nm under a 0.1 mm sphere): the user must see
     that the fix is to set the key, not to change one they wrote."""
     dotted = exc.name.split("[", 1)[0]
-    if dotted not in _SPECS or dotted in given or exc.source:
+    if dotted not in _SPECS or dotted in given or exc.source or any(
+            dotted.startswith(key + ".") for key in given):  # a member of a table given
         return exc
     note = (f" ({dotted} is not set in the file: this is its default value; set it for this "
             "scenario)")
     return type(exc)._rebuild({**exc._state(), "message": exc.message + note}, None)
 
 
-def _scenario_from_dict(data: Mapping[str, Any],
-                        default_name: str | None) -> tuple[Scenario, dict[str, Any]]:
+def _resolve_trajectory(converted: dict[str, Any], base_dir: PathLike | None) -> None:
+    """A relative ``trajectory`` path made relative to ``base_dir`` (the scenario file's
+    folder); the protocol stores it absolute."""
+    path = converted.get("trajectory")
+    if base_dir is not None and isinstance(path, str) and path.strip() and not \
+            os.path.isabs(os.path.expanduser(path)):
+        converted["trajectory"] = os.path.join(os.fspath(base_dir), path)
+
+
+def _scenario_from_dict(data: Mapping[str, Any], default_name: str | None,
+                        base_dir: PathLike | None = None) -> tuple[Scenario, dict[str, Any]]:
     """The scenario and the dotted keys given in ``data`` with their raw values."""
     if not isinstance(data, Mapping):
         raise ScenarioFileError("scenario", "a scenario must be a table of tables",
@@ -280,6 +355,14 @@ def _scenario_from_dict(data: Mapping[str, Any],
             given[dotted] = value
         if section == "coating":
             _coating_fill(converted)
+        if section == "protocol":
+            _resolve_trajectory(converted, base_dir)
+        if section == "protocol" and kwargs["apparatus"].spring_constant is None and not any(
+                converted.get(k) for k in _PROGRAM_KEYS):
+            # a sphere on no spring has no motor: an omitted drive velocity is 0 (the default
+            # 62 nm/s would make the file invalid); a motor key given is checked by Scenario
+            # (a motor program too: no 0 here, which would hide it behind drive_velocity)
+            converted.setdefault("drive_velocity", 0.0)
         try:
             kwargs[section] = cls(**converted)
         except ParameterError as exc:
@@ -309,13 +392,17 @@ def load_scenario(path: PathLike) -> Scenario:
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioFileError(str(path), f"{path}: malformed TOML: {exc}",
                                 value=str(path), valid="a TOML document") from None
-    return scenario_from_dict(data, source=str(path), default_name=path.stem, warn=True)
+    return scenario_from_dict(data, source=str(path), default_name=path.stem, warn=True,
+                              base_dir=path.parent)
 
 
 # ------------------------------------------------------------------------------ serialisation
 def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
-    """Nested tables of SI numbers and strings (``None`` values omitted), suitable for
-    ``tomli_w`` and accepted back by :func:`scenario_from_dict`."""
+    """Nested tables of SI numbers and strings, suitable for ``tomli_w`` and accepted back by
+    :func:`scenario_from_dict`. ``None`` is omitted where it is the default (e.g.
+    ``motor_stop_time``) and written as ``"none"`` where the default is a value (e.g.
+    ``apparatus.spring_constant = "none"``, no spring), so that the file loads back to the same
+    scenario."""
     out: dict[str, Any] = {"name": scenario.name}
     for section in SECTIONS:
         obj = getattr(scenario, section)
@@ -323,10 +410,31 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
             if value is None:
+                if f.default is not None:
+                    table[f.name] = "none"
+                continue
+            if f.name == "drive_velocity" and section == "protocol" and \
+                    obj.program_kind != "constant":
+                continue  # not used by a motor program (its default loads back)
+            if f.metadata.get("kind") == "segments":  # the TOML form: inline tables
+                table[f.name] = [_segment_table(seg) for seg in value]
+                continue
+            if dataclasses.is_dataclass(value):  # protocol.oscillation
+                table[f.name] = dataclasses.asdict(value)
                 continue
             table[f.name] = list(value) if isinstance(value, tuple) else value
         out[section] = table
     return out
+
+
+def _segment_table(segment: tuple) -> dict[str, Any]:
+    """A stored segment (``("velocity", V, duration)``, ...) in its TOML form."""
+    kind = segment[0]
+    if kind == "velocity":
+        return {"velocity": segment[1], "duration": segment[2]}
+    if kind == "hold":
+        return {"hold": segment[1]}
+    return {"to_position": segment[1], "velocity": segment[2]}
 
 
 def scenario_to_toml(scenario: Scenario) -> str:
@@ -334,8 +442,8 @@ def scenario_to_toml(scenario: Scenario) -> str:
     import tomli_w
 
     header = (
-        "# drainage-model scenario, SI units (m, Pa, Pa*s, N/m, s); strings such as "
-        "\"54 um\" are accepted too\n"
+        "# drainage-model scenario, SI units (m, Pa, Pa*s, N/m, s, kg, J, V, mol/m^3, K); "
+        "strings such as \"54 um\" are accepted too\n"
     )
     return header + tomli_w.dumps(scenario_to_dict(scenario))
 
@@ -348,12 +456,20 @@ def save_scenario(scenario: Scenario, path: PathLike) -> None:
 def flatten_scenario(scenario: Scenario) -> dict[str, Any]:
     """``{"name": ..., "geometry.sphere_radius": 0.0191, "coating.model": "layered", ...}``:
     every parameter under its dotted name, SI values, ``None`` kept, ``profile_times`` a
-    tuple."""
+    tuple, ``protocol.segments`` a tuple of stored segments (``("hold", 10.0)``, ...), and
+    ``protocol.oscillation`` by its members ``protocol.oscillation.amplitude``,
+    ``.frequency``, ``.phase`` (all ``None``: no oscillation)."""
     flat: dict[str, Any] = {"name": scenario.name}
     for section in SECTIONS:
         obj = getattr(scenario, section)
         for f in dataclasses.fields(obj):
-            flat[f"{section}.{f.name}"] = getattr(obj, f.name)
+            value = getattr(obj, f.name)
+            if f.metadata.get("kind") in _TABLE_KINDS:
+                for member in dataclasses.fields(Oscillation):
+                    flat[f"{section}.{f.name}.{member.name}"] = (
+                        None if value is None else getattr(value, member.name))
+                continue
+            flat[f"{section}.{f.name}"] = value
     return flat
 
 
@@ -363,25 +479,63 @@ def scenario_from_flat(values: Mapping[str, Any], base: Scenario | None = None) 
     Values are SI numbers or unit strings (``"54 um"``); ``None`` is allowed for optional
     parameters. ``scenario_from_flat(flatten_scenario(s)) == s``. Unknown names raise
     :class:`ScenarioFileError`; the result is validated as a whole.
+
+    The oscillation is given whole (``"protocol.oscillation"``: a table, an
+    :class:`~drainage_model.scenario.parameters.Oscillation` or ``None``) or by members
+    (``"protocol.oscillation.frequency"``, ...: these replace the base's values, or make a new
+    oscillation with amplitude and frequency given; members that are all ``None``, with no
+    whole table given, mean no oscillation). A relative ``protocol.trajectory`` is resolved
+    against the working directory.
     """
     base = Scenario.default() if base is None else base
     updates: dict[str, dict[str, Any]] = {section: {} for section in SECTIONS}
     name = base.name
     options = list(_SPECS)
+    members: dict[str, Any] = {}
     for dotted, value in values.items():
         spec = _SPECS.get(dotted)
         if spec is None:
             raise _unknown(str(dotted), str(dotted), options, "parameter")
         if dotted == "name":
             name = _convert(spec, value)
+        elif "." in spec.key:  # a member of protocol.oscillation
+            members[spec.key.split(".", 1)[1]] = _convert(spec, value)
         else:
             updates[spec.section][spec.key] = _convert(spec, value)
+    if members:
+        _apply_oscillation_members(updates["protocol"], members, base.protocol.oscillation)
+    if updates["apparatus"].get("spring_constant", base.apparatus.spring_constant) is None:
+        # a sphere on no spring has no motor: the motor keys not given here are off (the
+        # base's motor program does not apply); a motor key given is checked by Scenario
+        program = updates["protocol"]
+        for key, off in (("segments", ()), ("trajectory", None), ("oscillation", None)):
+            program.setdefault(key, off)
+        if not any(program.get(k) for k in _PROGRAM_KEYS):
+            program.setdefault("drive_velocity", 0.0)
+        program.setdefault("motor_stop_time", None)
     sections = {
         section: dataclasses.replace(getattr(base, section), **changes) if changes
         else getattr(base, section)
         for section, changes in updates.items()
     }
     return Scenario(name=name, **sections)
+
+
+def _apply_oscillation_members(protocol: dict[str, Any], members: dict[str, Any],
+                               base: Oscillation | None) -> None:
+    """Merge flat ``protocol.oscillation.<member>`` values into the protocol updates (see
+    :func:`scenario_from_flat`)."""
+    given = {k: v for k, v in members.items() if v is not None}
+    if "oscillation" in protocol:  # the whole table wins over members set to none
+        whole = Oscillation.from_value(protocol["oscillation"])
+        if not given:
+            return
+        base = whole
+    if not given:
+        protocol["oscillation"] = None
+        return
+    start = dataclasses.asdict(base) if base is not None else {}
+    protocol["oscillation"] = Oscillation.from_value({**start, **given})
 
 
 
@@ -439,6 +593,28 @@ def _length_text(x: float) -> str:
     return format_quantity(x, "m")
 
 
+def _ignored_force_keys(scenario: Scenario, given: Mapping[str, Any]) -> list[str]:
+    """Force keys given that have no effect: an applied force under prescribed motion, the
+    van der Waals modifiers without a Hamaker constant."""
+    messages = []
+    raw = given.get("apparatus.applied_force")
+    if scenario.apparatus.prescribed_motion and scenario.apparatus.applied_force != 0.0 \
+            and _given(raw):
+        messages.append(
+            f"apparatus.applied_force = {format_value(raw)} is ignored with "
+            "apparatus.spring_constant = inf (prescribed motion: the motor carries the "
+            "sphere whatever the force): remove it or give a finite spring constant")
+    if scenario.surface_forces.hamaker_constant == 0.0:
+        for key in ("retardation_length", "equilibrium_gap"):
+            raw = given.get(f"surface_forces.{key}")
+            if _given(raw):
+                messages.append(
+                    f"surface_forces.{key} = {format_value(raw)} is ignored with "
+                    "surface_forces.hamaker_constant = 0 (no van der Waals force): remove it "
+                    "or give the Hamaker constant")
+    return messages
+
+
 PLAUSIBILITY_CHECKS = ("bands", "ignored", "times")
 
 
@@ -452,7 +628,9 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
       ``thickness = 54`` (54 m), and a coating thicker than the sphere radius when either is a
       bare number;
     * ``"ignored"``: a key that the coating model ignores (``thickness`` with
-      ``"half_space"``, the elastic keys with ``"rigid"``);
+      ``"half_space"``, the elastic keys with ``"rigid"``), an ``apparatus.applied_force``
+      under prescribed motion, ``surface_forces.retardation_length`` or ``equilibrium_gap``
+      without a Hamaker constant;
     * ``"times"``: ``protocol.motor_stop_time`` at or after ``protocol.end_time`` (the motor
       never stops within the run), when either key is given.
 
@@ -497,6 +675,14 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
                     f"coating.{key} = {format_value(raw)} is ignored by coating.model = "
                     f"{c.model!r} ({reason}; the key is used only by {users}): remove it "
                     "or change the model")
+    if "ignored" in checks:
+        messages += _ignored_force_keys(scenario, given)
+        raw = given.get("protocol.trajectory_interpolation")
+        if scenario.protocol.trajectory is None and _given(raw) and \
+                scenario.protocol.trajectory_interpolation != "linear":  # not the default
+            messages.append(
+                f"protocol.trajectory_interpolation = {format_value(raw)} is ignored without "
+                "protocol.trajectory: remove it or give the trajectory file")
     pr = scenario.protocol
     if ("times" in checks and pr.motor_stop_time is not None
             and pr.motor_stop_time >= pr.end_time

@@ -1,9 +1,11 @@
 """Quantities with units: parse user input to SI floats, print SI floats in user units.
 
 Scenario files give quantities as strings such as ``"54 um"``, ``"1.05 MPa"``, ``"0.2 Pa*s"``,
-``"62 nm/s"``, ``"165.3 N/m"``, ``"50 s"``; a bare number is taken as SI. Parsing uses
-`pint <https://pint.readthedocs.io>`_; the unit registry is created on first use (it takes about
-half a second) and cached, so importing this module is cheap and no registry exists at import.
+``"62 nm/s"``, ``"165.3 N/m"``, ``"50 s"``, ``"4e-19 J"``, ``"-50 mV"``, ``"1 mM"`` (millimolar,
+1 mol/m^3); a bare number is taken as SI. Parsing uses `pint <https://pint.readthedocs.io>`_; the
+unit registry is created on first use (it takes about half a second) and cached, so importing this
+module is cheap and no registry exists at import. Temperatures may be given in offset units:
+``"25 degC"`` is 298.15 K (the registry converts offset units to kelvin; a bare number is kelvin).
 """
 
 from __future__ import annotations
@@ -26,6 +28,11 @@ DIMENSIONS: dict[str, str] = {
     "stiffness": "N/m",
     "time": "s",
     "force": "N",
+    "mass": "kg",
+    "energy": "J",
+    "potential": "V",
+    "concentration": "mol/m^3",
+    "temperature": "K",
     "dimensionless": "",
 }
 
@@ -38,6 +45,11 @@ EXAMPLES: dict[str, str] = {
     "stiffness": "'165.3 N/m'",
     "time": "'50 s'",
     "force": "'1 mN'",
+    "mass": "'0.29 g'",
+    "energy": "'4e-19 J'",
+    "potential": "'-50 mV'",
+    "concentration": "'1 mM'",
+    "temperature": "'25 degC'",
     "dimensionless": "0.5",
 }
 
@@ -48,6 +60,11 @@ _FACTORS: dict[str, float] = {
     "Pa": 1.0, "kPa": 1e3, "MPa": 1e6, "Pa*s": 1.0, "mPa*s": 1e-3,
     "s": 1.0, "ms": 1e-3, "min": 60.0,
     "m/s": 1.0, "um/s": 1e-6, "µm/s": 1e-6, "nm/s": 1e-9, "N/m": 1.0,
+    "kg": 1.0, "g": 1e-3, "mg": 1e-6,
+    "J": 1.0, "zJ": 1e-21, "J/m^2": 1.0, "mJ/m^2": 1e-3,
+    "V": 1.0, "mV": 1e-3,
+    "mol/m^3": 1.0, "M": 1e3, "mM": 1.0, "uM": 1e-3, "µM": 1e-3,
+    "K": 1.0,
 }
 
 _INFINITIES = {"inf": math.inf, "+inf": math.inf, "infinity": math.inf, "+infinity": math.inf,
@@ -58,7 +75,9 @@ _INFINITIES = {"inf": math.inf, "+inf": math.inf, "infinity": math.inf, "+infini
 def _registry():
     import pint
 
-    return pint.UnitRegistry()
+    # "25 degC" is an absolute temperature (298.15 K), not an error: offset units are
+    # converted to their base unit when multiplied by the magnitude
+    return pint.UnitRegistry(autoconvert_offset_to_baseunit=True)
 
 
 def _si_unit(dimension: str) -> tuple[str, str]:
@@ -74,6 +93,7 @@ def to_si(value: Any, dimension: str, name: str) -> float:
     ``value`` is a number (taken as SI) or a string: a quantity with units (``"54 um"``), a bare
     number (SI), or ``"inf"``. ``dimension`` is a key of :data:`DIMENSIONS` (``"length"``,
     ``"pressure"``, ``"viscosity"``, ``"velocity"``, ``"stiffness"``, ``"time"``, ``"force"``,
+    ``"mass"``, ``"energy"``, ``"potential"``, ``"concentration"``, ``"temperature"``,
     ``"dimensionless"``) or an SI unit expression (``"m"``). ``name`` is the dotted parameter
     name used in errors.
 
@@ -146,7 +166,7 @@ def _unit_factor(unit: str) -> float:
 
 
 def _display_unit(unit: str) -> str:
-    if unit.startswith("u") and len(unit) > 1 and unit[1] in "mNsP":
+    if unit.startswith("u") and len(unit) > 1 and unit[1] in "mNsPM":
         return "µ" + unit[1:]
     return unit
 

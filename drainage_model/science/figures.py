@@ -570,6 +570,61 @@ def fig6a(runs: Runs, facts: dict):
     return fig
 
 
+#: The paper's Hamaker constant of its Fig. 6a comparison (J) and the constant force and film
+#: thickness at the motor stop of its flat-disk Stefan-Reynolds curves.
+FIG6A_HAMAKER = 4e-19
+FIG6A_FORCE, FIG6A_H_STOP = 0.19e-3, 150e-9
+
+
+def fig6a_vdw(runs: Runs, facts: dict):
+    """Fig. 6a with van der Waals (A = 4e-19 J): the flat-disk Stefan-Reynolds drainage with
+    and without vdW as the paper drew it (Chan, Klaseboer & Manica 2011, eqs. 46-47; tau =
+    22.4 s and 90 s, F = 0.19 mN, h_stop = 150 nm), and the full model (Fig. 4b coating,
+    motor stops at 50 s) with and without vdW (contact declared at 0.165 nm)."""
+    from ..physics import surface_force_reference as sfr
+    from ..scenario.parameters import SurfaceForces
+
+    stop, end = 50.0, 400.0
+    b = fig4b_scenario()
+    eta = b.fluid.viscosity
+    fig = _new_figure()
+    ax = fig.subplots()
+    t = np.linspace(0.0, 2500.0, 1001)
+    for tau, color in ((22.4, "tab:red"), (90.0, "tab:blue")):
+        plain = sfr.flat_disk_drainage(t, FIG6A_H_STOP, tau, FIG6A_FORCE, eta)
+        vdw = sfr.flat_disk_drainage(t, FIG6A_H_STOP, tau, FIG6A_FORCE, eta, FIG6A_HAMAKER)
+        t_c = sfr.flat_disk_contact_time(FIG6A_H_STOP, tau, FIG6A_FORCE, eta, FIG6A_HAMAKER)
+        ax.plot(t, plain / FIG6A_H_STOP, color=color, lw=1,
+                label=f"flat disk, $\\tau$ = {tau:g} s")
+        ax.plot(t, vdw / FIG6A_H_STOP, color=color, lw=1, ls=":",
+                label=f"flat disk + vdW (contact {t_c:.0f} s)")
+        facts[f"fig6a_vdw_flat_disk_tau{tau:g}"] = {
+            "disk_radius_um": sfr.flat_disk_radius(FIG6A_FORCE, FIG6A_H_STOP, tau, eta) * 1e6,
+            "contact_time_s": t_c}
+    for A, ls, label in ((0.0, "--", "model"), (FIG6A_HAMAKER, "-.", "model + vdW")):
+        sc = variant(_cf_scenario(b, stop, end, f"fig6a-vdw-{A:g}"))
+        sc = dc.replace(sc, surface_forces=SurfaceForces(hamaker_constant=A))
+        res = runs(sc)
+        i0 = int(np.searchsorted(res.time, stop - 1e-9))
+        t_s, h = res.time[i0:] - stop, res.central_gap[i0:]
+        ax.plot(t_s, h / h[0], color="black", ls=ls,
+                label=f"{label} (T = 0.28, $h_{{stop}}$ = {h[0] * 1e9:.0f} nm)")
+        facts[f"fig6a_vdw_model_A{A:g}"] = {
+            "h_stop_nm": float(h[0] * 1e9),
+            "contact_time_s": None if res.contact is None else float(res.contact.time - stop),
+            "contact_radius_um": None if res.contact is None else float(res.contact.radius * 1e6),
+            "surface_force_at_end_mN": float(res.surface_force[-1] * 1e3)}
+    ax.set_xscale("symlog", linthresh=10.0)
+    ax.set_xlabel("time since the motor stopped $t_s$ (s)")
+    ax.set_ylabel("$h(0)/h_{stop}$")
+    ax.set_ylim(0.0, 1.05)
+    ax.set_title("Fig. 6a with van der Waals, A = 4e-19 J (flat disk: the paper's model)",
+                 fontsize=10)
+    ax.legend(fontsize=7, loc="lower left")
+    ax.grid(alpha=0.3)
+    return fig
+
+
 #: Figure name -> (function, one-line description).
 FIGURES: dict[str, tuple[Callable[[Runs, dict], Any], str]] = {
     "fig3a": (fig3a, "wimple profiles through time, T ~ 0.3"),
@@ -579,6 +634,7 @@ FIGURES: dict[str, tuple[Callable[[Runs, dict], Any], str]] = {
     "fig5a": (fig5a, "profiles at 95.2 s, Fig. 4a parameters"),
     "fig5b": (fig5b, "profiles at 71.2 s, Fig. 4b parameters"),
     "fig6a": (fig6a, "constant-force relaxation with a Stefan-Reynolds fit"),
+    "fig6a_vdw": (fig6a_vdw, "Fig. 6a with van der Waals: flat-disk Stefan-Reynolds and model"),
     "figS4": (figS4, "sensitivity of the 71.2 s profile to hs and delta"),
 }
 

@@ -64,7 +64,8 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
     """
     idx = _shared_nodes(r_fine, r_coarse)
     tf, tc = fine.extra["gap_times"], coarse.extra["gap_times"]
-    common, i_f, i_c = np.intersect1d(tf, tc, return_indices=True)
+    t_cut, contact_err = _contact_window(fine, coarse)
+    common, i_f, i_c = np.intersect1d(tf[tf <= t_cut], tc[tc <= t_cut], return_indices=True)
     if common.size == 0:
         raise ValueError("the fine and the companion run share no output time")
     floor = ATOL_FLOOR_FACTOR * atol
@@ -75,7 +76,8 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
     profile = float(np.max(np.where(zone, err, 0.0)))
 
     # scalar series at the output times both runs have
-    _, o_f, o_c = np.intersect1d(fine.time, coarse.time, return_indices=True)
+    _, o_f, o_c = np.intersect1d(fine.time[fine.time <= t_cut], coarse.time[coarse.time <= t_cut],
+                                 return_indices=True)
 
     def series(name: str) -> float:
         a, b = getattr(fine, name)[o_f], getattr(coarse, name)[o_c]
@@ -87,7 +89,31 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
                          minimum_gap=series("minimum_gap") + floor, profile=profile,
                          force=force, accuracy=float(accuracy), met=bool(profile <= accuracy),
                          method="richardson", companion_nodes=int(r_coarse.size),
-                         rtol=float(rtol), companion_rtol=float(companion_rtol))
+                         rtol=float(rtol), companion_rtol=float(companion_rtol),
+                         contact_time=contact_err)
+
+
+#: Output times closer to a contact than this many times the two runs' difference in contact
+#: time are left out of the gap estimate (:func:`_contact_window`).
+CONTACT_WINDOW = 100.0
+
+
+def _contact_window(fine: Result, coarse: Result) -> tuple[float, float | None]:
+    """``(t_cut, contact-time error)``. Where both runs end at a contact, the film closes
+    on a time scale that shrinks to zero (a snap-in closes it at a diverging speed), so just
+    before it h(t) differs between the runs mostly by their difference in contact time
+    ``dt_c``: that is estimated on its own (``dt_c/3``), and the gap estimate uses the times
+    before ``min t_c - CONTACT_WINDOW dt_c`` (there the timing shifts h by ~1 % of itself)."""
+    cf, cc = fine.contact, coarse.contact
+    if cf is None or cc is None:
+        return math.inf, None
+    dt = abs(cf.time - cc.time)
+    first = min(cf.time, cc.time)
+    cut = first - CONTACT_WINDOW * dt
+    shared = np.intersect1d(fine.extra["gap_times"], coarse.extra["gap_times"])
+    if not np.any(shared <= cut):  # a run that soon ends at contact: all but the contact
+        cut = float(np.max(shared[shared < first], initial=shared.min(initial=0.0)))
+    return cut, dt / RICHARDSON_DIVISOR
 
 
 def nodes_for(error: float, panels: int, target: float, *, lo: int, hi: int) -> int:

@@ -64,6 +64,8 @@ MIN_AUTO_RTOL, MAX_AUTO_RTOL = 1e-10, 1e-3
 TIME_ERROR_PER_RTOL = 0.3
 #: Share of the accuracy that an automatic rtol of an explicit grid may spend.
 TIME_SHARE = 0.25
+#: Zone grid spacing per Derjaguin radius of the surface forces (:func:`_surface_force_panels`).
+SURFACE_FORCE_RESOLUTION = 8.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,6 +140,27 @@ def _zone_radius(result, r: np.ndarray) -> float:
     return float(np.max(np.where(zone, r[None, :], 0.0)))
 
 
+def _surface_force_panels(scenario, pilot, zone: float) -> int:
+    """Panels that resolve the surface forces: a disjoining pressure acts over
+    ``l = sqrt(2 R (h_min + lambda_D))`` around the closest approach (the Derjaguin radius;
+    h_min: the pilot's least film, at least the contact gap; lambda_D: the Debye length of a
+    double layer), so the zone spacing is kept at ``l / SURFACE_FORCE_RESOLUTION``. Measured
+    on a rigid sphere at 1 nm: a spacing of l/8 gives the surface force to ~1e-3 (second
+    order)."""
+    sf = scenario.surface_forces
+    gaps = pilot.extra["gaps"]
+    h_min = float(gaps.min()) if gaps.size else scenario.apparatus.initial_gap
+    floor = sf.equilibrium_gap if sf.equilibrium_gap is not None else 1.65e-10  # contact gap
+    h_eff = max(h_min, floor)
+    if sf.electric_double_layer:
+        from ..physics.surface_forces import disjoining_pressure_for
+
+        h_eff += disjoining_pressure_for(scenario).debye_length or 0.0
+    ell = math.sqrt(2.0 * scenario.geometry.sphere_radius * h_eff)
+    panels = math.ceil(zone * SURFACE_FORCE_RESOLUTION / (ZONE_FRACTION * ell))
+    return int(min(MAX_AUTO_PANELS, max(MIN_AUTO_PANELS, panels)))
+
+
 def _explicit(scenario) -> NumericsPlan:
     grid = default_grid(scenario)
     rtol = rtol_for(scenario)
@@ -191,6 +214,9 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
         rtol = nm.rtol if nm.rtol is not None else float(
             min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, pilot_rtol / factor)))
         predicted = error / factor
+    if error is not None and getattr(scenario, "surface_forces", None) is not None \
+            and scenario.surface_forces.active:
+        panels = max(panels, _surface_force_panels(scenario, runs[0], zone))
     grid = zone_grid(r_max, panels, zone, ZONE_FRACTION)
     return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
                         companion_rtol=min(0.1, COMPANION_RTOL_FACTOR * rtol),

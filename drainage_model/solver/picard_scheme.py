@@ -153,6 +153,11 @@ class PicardSolver(DrainageSolver):
     def pressure(self) -> np.ndarray:
         return self._p.copy()
 
+    @property
+    def state_vector(self) -> np.ndarray:
+        """The unknowns (the nodal pressures: this scheme has no surface forces)."""
+        return self._p.copy()
+
     def _discontinuity(self, jump: float) -> None:
         """A drive change (the base class keeps the motor program): do not extrapolate the
         iteration's first guess across it."""

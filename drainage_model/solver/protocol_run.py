@@ -17,7 +17,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ..physics.morphology import classify_profile
-from .result import Profile, Result, output_times
+from .result import FREE_SPHERE_SERIES, Profile, Result, output_times
 
 __all__ = ["run_protocol"]
 
@@ -38,43 +38,68 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     t_all = np.union1d(t_out, t_prof)
     breaks = [pr.end_time]
     stop_t = pr.motor_stop_time
-    if stop_t is not None and stop_t < pr.end_time:
+    # a motor program (segments or a recorded trajectory): its breakpoints are
+    # discontinuities the solver restarts from; the shorthand (drive_velocity +
+    # motor_stop_time) keeps its own path (set_motor_stop), step for step as before
+    program = None
+    if getattr(pr, "segments", ()) or getattr(pr, "trajectory", None) is not None:
+        from ..scenario.motor_program import motor_program_for
+
+        program = motor_program_for(pr)
+        breaks = [float(b) for b in program.breakpoints(pr.end_time)] + [pr.end_time]
+        sol.set_drive_velocity(program.segment_velocity(sol.t))
+    elif stop_t is not None and stop_t < pr.end_time:
         breaks = [stop_t, pr.end_time]
     times, pressures = [], []
+    free = bool(getattr(sol, "free", False))
+    energies = []  # free sphere: (dissipated, external work) at each stored time
     if t_all[0] == 0.0:
         times.append(0.0)
-        pressures.append(sol.pressure)
+        pressures.append(sol.state_vector)
+        energies.append(np.zeros(2))
     for seg_end in breaks:
         sel = t_all[(t_all > sol.t) & (t_all <= seg_end)]
         ts, ps = sol.integrate(seg_end, sel, callback=progress)
         times.extend(ts.tolist())
         pressures.extend(list(ps))
+        if free:
+            energies.extend(sol.eval_energy)
         if sol.terminated:
             break
-        if stop_t is not None and seg_end == stop_t:
+        if program is not None:
+            if seg_end < pr.end_time:
+                sol.set_drive_velocity(program.segment_velocity(seg_end))
+        elif stop_t is not None and seg_end == stop_t:
             sol.set_motor_stop(True)
     if sol.terminated and sol.contact is not None and (not times or times[-1] < sol.t):
         times.append(sol.t)
-        pressures.append(sol.pressure)
+        pressures.append(sol.state_vector)
+        energies.append(sol.energy.copy())
     times = np.asarray(times)
     is_out = np.isin(times, t_out) | (times == sol.t)
-    # Motor position is piecewise linear: recompute it per time from the protocol.
+    # Motor position is piecewise linear (plus the oscillation): recompute it per time from
+    # the protocol.
     V = pr.drive_velocity
+    osc_x = getattr(sol, "motor_oscillation", None)
 
     def xm(t):
-        if stop_t is not None and t > stop_t:
-            return V * stop_t
-        return V * t
+        if program is not None:
+            return program.position(t)
+        x = V * stop_t if stop_t is not None and t > stop_t else V * t
+        return x if osc_x is None else x + osc_x(t)
 
     cols = {k: [] for k in ("central_gap", "hydrodynamic_force", "separation",
                             "spring_deflection", "motor_position", "minimum_gap",
                             "minimum_gap_radius", "central_deformation")}
+    surface = getattr(sol, "surface", None) is not None
+    series = {k: [] for k in ((("surface_force",) if surface else ())
+                              + (FREE_SPHERE_SERIES if free else ()))}
     shapes = [] if track_shape else None
     profiles = []
     tp_set = set(t_prof.tolist())
     out_t = []
     gap_t, gaps = [], []
-    for t, p, keep in zip(times, pressures, is_out, strict=True):
+    for i_t, (t, p, keep) in enumerate(zip(times, pressures, is_out, strict=True)):
         h = sol.gap(t, p, xm(t))
         o = sol.outputs_at(t, p, xm(t), h=h)
         if keep_gaps and (keep or t in tp_set):
@@ -84,6 +109,18 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
             out_t.append(t)
             for k in cols:
                 cols[k].append(getattr(o, k))
+            if surface:
+                series["surface_force"].append(o.surface_force)
+            if free:
+                stored = sol.stored_energy(t, p)
+                dissipated, work = energies[i_t]
+                for k, v in (("sphere_velocity", o.sphere_velocity),
+                             ("kinetic_energy", stored["kinetic"]),
+                             ("elastic_energy", stored["elastic"]),
+                             ("spring_energy", stored["spring"]),
+                             ("surface_energy", stored["surface"]),
+                             ("dissipated_energy", dissipated), ("external_work", work)):
+                    series[k].append(v)
             if track_shape:
                 r, h, *_ = sol.profile_at(t, p, xm(t))
                 shapes.append(classify_profile(r, h, min_dimple_depth).shape_class)
@@ -106,4 +143,6 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
                   **{k: np.asarray(v) for k, v in cols.items()}, profiles=profiles,
                   shape_class=final.shape_class, dimple_radii=final.dimple_radii,
                   contact=sol.contact, stats=stats, shape_classes=shapes, extra=extra,
-                  secondary_radius=final.secondary_radius)
+                  secondary_radius=final.secondary_radius,
+                  series={k: np.asarray(v, dtype=float) for k, v in series.items()},
+                  rebound=sol.rebound.result() if free else None)

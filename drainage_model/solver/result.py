@@ -28,7 +28,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ContactEvent", "ErrorEstimate", "Profile", "Result", "output_times"]
+from ..scenario.csv_io import OPTIONAL_TIMESERIES_UNITS
+
+__all__ = ["ContactEvent", "ErrorEstimate", "FREE_SPHERE_SERIES", "Profile", "Result",
+           "SERIES_UNITS", "output_times"]
 
 #: Result columns that are fluid-film thicknesses (>= 0); ``separation`` is not one (it is the
 #: undeformed separation, negative once the surfaces are pressed into each other).
@@ -37,14 +40,26 @@ GAP_COLUMNS = ("central_gap", "minimum_gap")
 #: on micrometre gaps); 1e-9 h0 is ~2 fm for the paper's h0, far above rounding and far below
 #: any film a solver resolves.
 ROUNDING_GAP = 1e-9
+#: Time series of a free sphere (``apparatus.mass > 0``, :attr:`Result.series`): its approach
+#: velocity U (m/s) and the energy budget (J): stored kinetic, elastic (coating), spring and
+#: surface (interaction) energies, the viscous dissipation and the external work since t = 0;
+#: ``external_work - dissipated - (stored - stored(0))`` closes to the integrator's tolerance.
+FREE_SPHERE_SERIES = ("sphere_velocity", "kinetic_energy", "elastic_energy", "spring_energy",
+                      "surface_energy", "dissipated_energy", "external_work")
+#: Units of the optional series (the CSV columns after the fixed ones).
+SERIES_UNITS = OPTIONAL_TIMESERIES_UNITS
 
 
 @dataclass(frozen=True)
 class ContactEvent:
-    """First time the minimum gap reached zero, and where."""
+    """First time the surfaces met, and where: ``kind = "closed"``, the film closed (min h
+    reached zero); ``"adhesive"``, with the 9-3 surface-force law the film reached the gap of
+    strongest attraction ``3^(1/6) z0`` (inside it the repulsive wall holds the surfaces
+    apart near ``z0``: adhesive contact)."""
 
     time: float
     radius: float
+    kind: str = "closed"
 
 
 @dataclass(frozen=True)
@@ -68,6 +83,9 @@ class ErrorEstimate:
     companion_nodes: int | None = None
     rtol: float | None = None
     companion_rtol: float | None = None
+    #: estimated error of the contact time (s) where both runs end at a contact; the gap
+    #: estimates then cover the times before the film's final collapse (error_estimate.py)
+    contact_time: float | None = None
 
 
 @dataclass(frozen=True)
@@ -115,11 +133,26 @@ class Result:
     extra: dict = field(default_factory=dict)
     error_estimate: ErrorEstimate | None = None
     secondary_radius: float | None = None
+    series: dict = field(default_factory=dict)
+    rebound: object | None = None
     unreached_profile_times: tuple[float, ...] = field(default=(), init=False)
 
     def __post_init__(self) -> None:
         self._clamp_negative_gaps()
         self._record_unreached_profiles()
+
+    @property
+    def surface_force(self) -> np.ndarray:
+        """Surface-force part of the total force ``int 2 pi r Pi(h) dr`` (N; zeros when the
+        scenario has no surface forces). The spring balances ``hydrodynamic_force +
+        surface_force``."""
+        values = self.series.get("surface_force")
+        return np.zeros_like(self.time, dtype=float) if values is None else values
+
+    @property
+    def total_force(self) -> np.ndarray:
+        """``hydrodynamic_force + surface_force`` (N): what the spring reads."""
+        return self.hydrodynamic_force + self.surface_force
 
     def _clamp_negative_gaps(self) -> None:
         apparatus = getattr(self.scenario, "apparatus", None)
@@ -170,6 +203,8 @@ class Result:
                 "has no rows for them")
 
     def column(self, name: str) -> np.ndarray:
+        if name in self.series:
+            return self.series[name]
         return getattr(self, name)
 
 

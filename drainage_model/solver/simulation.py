@@ -51,7 +51,11 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     keeps the nodal gaps of every output and profile time in ``result.extra["gaps"]`` (with
     ``extra["gap_times"]`` and the nodes ``extra["gap_r"]``), for error measurements.
     """
+    beyond_film = _beyond_film(scenario)
     if method == "picard":
+        if beyond_film:
+            raise ValueError(f"method = 'picard' (the paper's scheme) has no {beyond_film}: "
+                             "use method = 'ndf'")
         from .picard_scheme import simulate_picard
 
         return simulate_picard(scenario, progress=progress, track_shape=track_shape,
@@ -64,7 +68,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     rigid = scenario.coating.model == "rigid"
     if shortcuts is None:
         shortcuts = nm.radial_nodes is None
-    if solver is None and rigid and shortcuts:
+    if solver is None and rigid and shortcuts and not beyond_film:
         return _rigid(scenario, track_shape)
     wall0 = _time.perf_counter()
     if solver is not None:
@@ -113,6 +117,18 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
                      companion_rtol=plan.companion_rtol, accuracy_refinements=refinements,
                      pilot_wall_time=plan.pilot_wall_time, grid_origin=plan.origin)
     return res
+
+
+def _beyond_film(scenario) -> str:
+    """What the scenario asks beyond the paper's film model (surface forces, a free sphere),
+    which the paper's scheme and the rigid shortcut do not have; ``""`` if nothing."""
+    parts = []
+    sf = getattr(scenario, "surface_forces", None)
+    if sf is not None and sf.active:
+        parts.append("surface forces")
+    if getattr(scenario.apparatus, "mass", 0.0):
+        parts.append("free sphere (apparatus.mass > 0)")
+    return " and ".join(parts)
 
 
 def _run(scenario, grid, rtol, opts, progress=None) -> Result:

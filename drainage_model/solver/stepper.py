@@ -44,8 +44,10 @@ from ..physics.elastic_operator import elastic_matrix_for
 from ..physics.lubrication import LubricationOperator, Mobility
 from ..physics.radial_grid import RadialGrid
 from ..physics.root_finding import brentq  # not scipy.optimize (issue 12)
+from ..physics.surface_forces import disjoining_pressure_for
 from . import bdf_tables as bt
 from .blas_threads import limit_blas_threads
+from .free_sphere import ReboundTracker
 from .numerics_plan import default_grid, plan_numerics, rtol_for  # noqa: F401  (default_grid re-exported)
 from .result import ContactEvent
 
@@ -62,7 +64,16 @@ MIN_FACTOR = 0.2
 # and 1e-6 of the force is far below what a surface-force experiment resolves.
 RTOL_PRESSURE_MIN = 1e-6
 MAX_FACTOR = 10.0
-STATE_VERSION = 2
+STATE_VERSION = 3
+#: Film thickness (m) at which a film under an unregularised attractive van der Waals law
+#: (no ``surface_forces.equilibrium_gap``) counts as closed: that law drives h to 0 in finite
+#: time with a diverging speed, which no step control can follow to h = 0. 0.165 nm is the
+#: "universal" contact separation D0 at which the continuum Hamaker law gives the measured
+#: surface energies (Israelachvili, Intermolecular and Surface Forces, 3rd ed. 2011, §13.6).
+VDW_CONTACT_GAP = 1.65e-10
+#: Least film (m) below which a collapse of the steps under an attractive surface force is
+#: taken as the film snapping shut (a contact event of kind "snap") rather than a failure.
+SNAP_GAP = 1e-9
 
 
 def _lu_factor(a: np.ndarray):
@@ -98,6 +109,8 @@ class Outputs:
     minimum_gap_radius: float
     central_deformation: float
     contact: bool
+    surface_force: float = 0.0
+    sphere_velocity: float = math.nan
 
 
 class DrainageSolver:
@@ -129,11 +142,40 @@ class DrainageSolver:
         self.K = K[:, :n]
         self.W = self.grid.force_weights[:n]
         k = ap.spring_constant
-        self.inv_k = 0.0 if math.isinf(k) else 1.0 / k
-        self.C_full = self.K + self.inv_k * np.outer(np.ones(n + 1), self.W)
-        self.C = self.C_full[:n]
+        # free sphere (apparatus.mass > 0): its displacement Y and approach velocity U join
+        # the unknowns, y = (sigma, Y, U); otherwise y = sigma (module doc)
+        self.mass = float(getattr(ap, "mass", 0.0) or 0.0)
+        self.free = self.mass > 0.0
+        self.k = 0.0 if k is None else float(k)
+        self.applied_force = float(getattr(ap, "applied_force", 0.0) or 0.0)
+        if self.free:
+            self.inv_k = 0.0
+            self.n_y = n + 2
+            G = np.zeros((n + 1, n + 2))
+            G[:, :n] = self.K
+            G[:, n] = -1.0  # h = h0 + r^2/2R - Y + K sigma
+            self.C_full = G
+            M = np.zeros((n + 2, n + 2))
+            M[:n] = G[:n]
+            M[n, n] = 1.0           # dY/dt = U
+            M[n + 1, n + 1] = self.mass  # m dU/dt = forces
+            self.C = M
+            self._mass_extra = np.array([1.0, self.mass])
+        else:
+            self.inv_k = 0.0 if math.isinf(k) else 1.0 / k
+            self.n_y = n
+            self.C_full = self.K + self.inv_k * np.outer(np.ones(n + 1), self.W)
+            self.C = self.C_full[:n]
+            self._mass_extra = None
         self.A = self.grid.volumes[:n]
+        # surface forces: Pi(h) at the true gap h; the state holds the total normal stress
+        # sigma = p + Pi(h) (module doc), None when the scenario has none
+        self.surface = disjoining_pressure_for(scenario)
         self.base_gap = ap.initial_gap + r**2 / (2.0 * g.sphere_radius)
+        if self.applied_force and not self.free and self.inv_k:
+            # a constant force F_a on a sphere held by the spring: k S = F - F_a (eq. 6), so
+            # the gap opens by -F_a/k (a preload pressing the sphere towards the flat)
+            self.base_gap = self.base_gap - self.applied_force * self.inv_k
         self.h0 = ap.initial_gap
         self.hs = fl.shifted_plane
         self.lub = LubricationOperator(
@@ -145,13 +187,31 @@ class DrainageSolver:
         self._p_per_velocity = 3.0 * fl.viscosity * g.sphere_radius / (self.h0 + self.hs)**2
         self.on_contact = nm.on_contact
         self.max_steps = nm.max_steps
-        self.algebraic = (scenario.coating.model == "rigid") and self.inv_k == 0.0
+        self.algebraic = (scenario.coating.model == "rigid" and not self.free
+                          and self.inv_k == 0.0)
         # Contact: min h = 0. Without a shifted plane the continuous film never closes
         # (the drag diverges); a gap within atol of zero is then taken as contact.
         self.contact_gap = 0.0 if self.hs > 0 else self.atol
+        self.contact_kind = "closed"
+        sf = getattr(scenario, "surface_forces", None)
+        z0 = getattr(sf, "equilibrium_gap", None) if self.surface is not None else None
+        if z0 is not None and 3.0 ** (1.0 / 6.0) * z0 > self.contact_gap:
+            # 9-3 law: adhesive contact once the film is inside the strongest attraction,
+            # h <= 3^(1/6) z0 (where the 9-3 Pi is most negative)
+            self.contact_gap = 3.0 ** (1.0 / 6.0) * z0
+            self.contact_kind = "adhesive"
+        elif self.surface is not None and z0 is None and sf.hamaker_constant > 0:
+            # the bare -A/(6 pi h^3) attraction closes the film in finite time at infinite
+            # speed: contact is declared at VDW_CONTACT_GAP (below a molecular diameter)
+            self.contact_gap = max(self.contact_gap, VDW_CONTACT_GAP)
         self.newton_tol = max(10 * np.finfo(float).eps / self.rtol, min(0.03, self.rtol**0.5))
         # motor: X_m(t) = x_seg + V_eff (t - t_seg)
         self._V = float(scenario.protocol.drive_velocity)
+        self._U0 = float(getattr(ap, "initial_velocity", 0.0) or 0.0)
+        osc = getattr(scenario.protocol, "oscillation", None)
+        # (amplitude a, angular frequency w, phase): X_m += a sin(w t + phase)
+        self._osc = (None if osc is None else
+                     (float(osc.amplitude), float(osc.angular_frequency), float(osc.phase)))
         self._stopped = False
         self._t_seg = 0.0
         self._x_seg = 0.0
@@ -160,7 +220,7 @@ class DrainageSolver:
         self.terminated = False
         self.stats = dict(steps=0, rejected_steps=0, newton_iterations=0, nfev=0, njev=0,
                           lu_decompositions=0, error_estimate=0.0)
-        self._D = np.zeros((bt.MAX_ORDER + 3, n))
+        self._D = np.zeros((bt.MAX_ORDER + 3, self.n_y))
         self._order = 1
         self._n_equal = 0
         self._J: np.ndarray | None = None
@@ -168,14 +228,35 @@ class DrainageSolver:
         self._LU = None
         self._c_LU = 0.0
         V = abs(self._V)
+        if self.free:
+            # the sphere's own speed scale: its initial velocity, or the settling speed of
+            # the applied force through the Reynolds drag 6 pi eta R^2 U/(h0 + hs)
+            drag = 6.0 * math.pi * fl.viscosity * g.sphere_radius**2 / (self.h0 + self.hs)
+            V = max(abs(self._U0), abs(self.applied_force) / drag, V)
+        self._u_ref = V
         tau = (self.h0 + self.hs) / V if V > 0 else 1.0
         self._h_abs = 1e-4 * tau * math.sqrt(self.rtol)
         self._last = None  # (t_old, t_new, h, order, D) of the last accepted step
         # floor of the pressure tolerance: max |p| over the accepted steps, and at least the
         # Reynolds pressure of the scenario's drive velocity (the FMU may start at V = 0)
-        self._p_peak = self._p_per_velocity * abs(self._V)
+        self._p_peak = self._p_per_velocity * V
+        self._u_peak = abs(self._U0)
+        self.energy = np.zeros(2)  # (dissipated, external work) since t = 0 (free sphere)
+        self._dpi_now = None  # Pi'(h) of the current step attempt (surface forces)
+        self.eval_energy: list[np.ndarray] = []  # self.energy at the last integrate's t_eval
+        self.rebound = ReboundTracker(self.h0, self._U0) if self.free else None
         if self.algebraic:
             self._D[0] = self._algebraic_pressure(0.0)
+        elif not self.free and self.inv_k and (
+                self.applied_force or (self.surface is not None and scenario.coating.model == "rigid")):
+            self._D[0] = self._preloaded_stress()
+        elif self.free:
+            self._D[0, n + 1] = self._U0
+            if scenario.coating.model == "rigid":
+                # a rigid wall has no compliance: the film pressure is algebraic in U, so the
+                # start must be consistent, L(h0) p = -A U0 (an elastic coating starts
+                # stress-free, sigma = 0, and builds its pressure in time)
+                self._D[0, :n] = self._algebraic_pressure(0.0, velocity=self._U0)
 
     # ------------------------------------------------------------------ model pieces
     @property
@@ -187,31 +268,95 @@ class DrainageSolver:
         return self._stopped
 
     @property
-    def pressure(self) -> np.ndarray:
+    def state_vector(self) -> np.ndarray:
+        """The unknowns ``y`` at :attr:`t`: the total normal stress ``sigma = p + Pi(h)`` at
+        the nodes (``p`` alone without surface forces), then ``Y, U`` for a free sphere; what
+        :meth:`gap`, :meth:`outputs_at` and :meth:`profile_at` take."""
         return self._D[0].copy()
 
+    @property
+    def pressure(self) -> np.ndarray:
+        """Hydrodynamic pressure ``p`` at the unknown nodes at :attr:`t` (Pa)."""
+        y = self._D[0]
+        return self.hydrodynamic_pressure(y, self.gap(self.t, y))
+
+    def hydrodynamic_pressure(self, y: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """``p = sigma - Pi(h)`` at the unknown nodes (state ``y``, its gap ``h``)."""
+        sigma = y[:self.n]
+        if self.surface is None:
+            return sigma.copy()
+        return sigma - self.surface(h[:self.n])[0]
+
     def _v_eff(self) -> float:
+        """The current segment's motor velocity (0 while stopped; no oscillation)."""
         return 0.0 if self._stopped else self._V
 
+    def motor_velocity(self, t: float) -> float:
+        """``dX_m/dt``: the segment's velocity plus the oscillation's ``a w cos(w t + phi)``."""
+        if self._osc is None:
+            return self._v_eff()
+        a, w, phi = self._osc
+        return self._v_eff() + a * w * math.cos(w * t + phi)
+
+    def motor_oscillation(self, t: float) -> float:
+        """The oscillation's part of the motor position, ``a sin(w t + phi)`` (0 without)."""
+        if self._osc is None:
+            return 0.0
+        a, w, phi = self._osc
+        return a * math.sin(w * t + phi)
+
     def motor_position(self, t: float) -> float:
-        """Motor displacement ``X_m(t) = int_0^t V dt`` (positive = towards the coating)."""
-        return self._x_seg + self._v_eff() * (t - self._t_seg)
+        """Motor displacement ``X_m(t) = int_0^t V dt`` (positive = towards the coating),
+        plus an oscillation ``a sin(w t + phi)`` (``protocol.oscillation``; smooth, so no
+        restart: the steps resolve its period)."""
+        x = self._x_seg + self._v_eff() * (t - self._t_seg)
+        if self._osc is None:
+            return x
+        return x + self.motor_oscillation(t)
 
     def gap(self, t: float, p: np.ndarray, motor_position: float | None = None) -> np.ndarray:
-        """``h(r_i)`` at all nodes, including ``r_max`` (motor position from the current
-        segment unless given)."""
+        """``h(r_i)`` at all nodes, including ``r_max``, for the state ``p`` (see
+        :attr:`state_vector`; motor position from the current segment unless given). A free
+        sphere's position is in the state: the motor then only moves the spring's base."""
+        if self.free:
+            return self.base_gap + self.C_full @ p
         xm = self.motor_position(t) if motor_position is None else motor_position
         return self.base_gap - xm + self.C_full @ p
+
+    def _sphere_force(self, t: float, y: np.ndarray) -> float:
+        """Net force on a free sphere towards the flat: spring + applied - film (N)."""
+        n = self.n
+        spring = self.k * (self.motor_position(t) - y[n]) if self.k else 0.0
+        return spring + self.applied_force - float(self.W @ y[:n])
 
     def _rhs(self, t: float, p: np.ndarray, h: np.ndarray | None = None) -> np.ndarray:
         if h is None:
             h = self.gap(t, p)
         self.stats["nfev"] += 1
-        return self.lub.apply(h, p) / self.A + self._v_eff()
+        if self.surface is None and not self.free:
+            return self.lub.apply(h, p) / self.A + self.motor_velocity(t)
+        n = self.n
+        film = self.lub.apply(h, self.hydrodynamic_pressure(p, h)) / self.A
+        if not self.free:
+            return film + self.motor_velocity(t)
+        # Reynolds rows: K sigma' - Y' = L p / A; then Y' = U and m U' = net force (eq. 6
+        # with inertia; Davis, Serayssol & Hinch 1986)
+        return np.concatenate((film, (p[n + 1], self._sphere_force(t, p))))
 
     def _jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
         h = self.gap(t, p)
-        (lower, diag, upper), (qm, qd, qp, n) = self.lub.jacobian_parts(h, p)
+        n = self.n
+        hydro = p[:n] if self.surface is None else self.hydrodynamic_pressure(p, h)
+        (lower, diag, upper), (qm, qd, qp, n) = self.lub.jacobian_parts(h, hydro)
+        if self.surface is not None:
+            # p = sigma - Pi(h): d(L p)_i/dh_j gains -L_ij Pi'(h_j) (p_N = 0 stays fixed);
+            # qm enters with a minus sign (d/dh_{i-1} = -qm_i)
+            dpi = self.surface(h[:n])[1]
+            qd = qd - diag * dpi
+            qp = qp.copy()
+            qp[:-1] -= upper * dpi[1:]
+            qm = qm.copy()
+            qm[1:] += lower * dpi[:-1]
         Cf = self.C_full
         J = qd[:, None] * Cf[:n] + qp[:, None] * Cf[1:n + 1]
         J[1:] -= qm[1:, None] * Cf[:n - 1]
@@ -220,6 +365,12 @@ class DrainageSolver:
         J[idx[:-1], idx[:-1] + 1] += upper
         J[idx[:-1] + 1, idx[:-1]] += lower
         J /= self.A[:, None]
+        if self.free:
+            extra = np.zeros((2, self.n_y))
+            extra[0, n + 1] = 1.0          # dY/dt = U
+            extra[1, :n] = -self.W         # m dU/dt = k (X_m - Y) + F_applied - W^T sigma
+            extra[1, n] = -self.k
+            J = np.vstack((J, extra))
         self.stats["njev"] += 1
         return J
 
@@ -236,9 +387,12 @@ class DrainageSolver:
         self._jac_current = True
         return True
 
-    def _algebraic_pressure(self, t: float) -> np.ndarray:
-        """Rigid wall, infinitely stiff spring: ``L(h(t)) p = -A V`` (no dynamics in p)."""
-        h = self.gap(t, np.zeros(self.n))
+    def _algebraic_pressure(self, t: float, velocity: float | None = None,
+                            gap: np.ndarray | None = None) -> np.ndarray:
+        """Rigid wall moving at ``velocity`` (default: the motor's, for an infinitely stiff
+        spring): ``L(h(t)) p = -A V`` (no dynamics in p); returns the stress
+        ``sigma = p + Pi(h)`` at the unknown nodes (``gap``: h, if not that of sigma = 0)."""
+        h = self.gap(t, np.zeros(self.n_y)) if gap is None else gap
         if np.min(h) + self.hs <= 0:
             raise DrainageSolverError(
                 f"gap closed at t = {t:.6g} s under prescribed motion (rigid wall, k = inf)")
@@ -249,7 +403,28 @@ class DrainageSolver:
         ab[0, 1:] = upper
         ab[1] = diag
         ab[2, :-1] = lower
-        return solve_banded((1, 1), ab, -self.A * self._v_eff())
+        v = self.motor_velocity(t) if velocity is None else velocity
+        p = solve_banded((1, 1), ab, -self.A * v)
+        if self.surface is not None:
+            p = p + self.surface(h[:self.n])[0]
+        return p
+
+    def _preloaded_stress(self) -> np.ndarray:
+        """Start of a massless sphere on a spring under an applied force or surface forces:
+        the spring is relaxed at t = 0, so the film carries the load at once
+        (k S = F - F_a = 0): the rigid lubrication pressure of the approach speed U that
+        balances ``F_a`` at the undeformed gap, ``sigma = U p_1 + Pi(h0)``, ``L(h0) p_1 = -A``
+        (for a rigid wall the consistent start of the index-1 system, whose pressure must have
+        the shape of a Reynolds pressure; an elastic coating deforms under it at once)."""
+        n = self.n
+        sigma = np.zeros(n)
+        h = self.base_gap + self.applied_force * self.inv_k  # the undeformed gap
+        p1 = self._algebraic_pressure(0.0, velocity=1.0, gap=h)
+        pi = self.surface(h[:n])[0] if self.surface is not None else np.zeros(n)
+        p1 = p1 - pi  # _algebraic_pressure adds Pi(h)
+        u = (self.applied_force - float(self.W @ pi)) / float(self.W @ p1)
+        sigma[:] = u * p1 + pi
+        return sigma
 
     def _h_scale(self, h: np.ndarray) -> np.ndarray:
         return self.atol + self.rtol * np.maximum(h + self.hs, 0.0)
@@ -261,19 +436,44 @@ class DrainageSolver:
         absolute floor) and by ``p_V = 3 eta R |V| / (h0 + h_s)^2``, the Reynolds central
         pressure at the start of an approach, for the current and the scenario's V (inf: no
         pressure term while there has been neither pressure nor drive)."""
-        p_ref = max(p_max, self._p_peak, self._p_per_velocity * abs(self._v_eff()))
+        speed = abs(self._v_eff()) + (0.0 if self._osc is None else self._osc[0] * self._osc[1])
+        p_ref = max(p_max, self._p_peak, self._p_per_velocity * speed)
         return self._rtol_p * p_ref if p_ref > 0 else math.inf
+
+    def _u_scale(self) -> float:
+        """Tolerance on a free sphere's velocity: rtol of the largest speed so far (at least
+        the initial or settling speed)."""
+        return self.rtol * max(self._u_peak, self._u_ref) + self.atol * 1e-3
 
     def _error_norm(self, e: np.ndarray, h_scale: np.ndarray, p_scale: float,
                     Ce: np.ndarray | None = None) -> float:
-        """Max norm of a pressure-space error ``e``: mapped onto the gap (err h = C e; pass
+        """Max norm of a state-space error ``e``: mapped onto the gap (err h = C e; pass
         ``Ce`` if computed), and on the pressure itself, so the force stays controlled where
-        C p << rtol h (large gaps with a stiff spring, prescribed motion into a stiff coating).
+        C p << rtol h (large gaps with a stiff spring, prescribed motion into a stiff coating);
+        a free sphere's velocity error too (its position error is in the gap's).
         Used by the error test, the order selection and Newton's convergence test."""
         if Ce is None:
             Ce = self.C_full @ e
         # ndarray methods, not np.max/np.abs wrappers: this runs ~10 times per step
-        return max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e).max()) / p_scale)
+        if self.surface is None and not self.free:
+            return max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e).max()) / p_scale)
+        n = self.n
+        # the pressure part is the film pressure's error, e_p = e_sigma - Pi'(h) e_h: the
+        # stress sigma = p + Pi is dominated by Pi where the film barely flows, and a
+        # tolerance on sigma would leave p (the drag) unresolved
+        e_p = e[:n] if self.surface is None else e[:n] - self._dpi_now * Ce[:n]
+        norm = max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e_p).max()) / p_scale)
+        if self.free:
+            norm = max(norm, abs(float(e[n + 1])) / self._u_scale())
+        return norm
+
+    def _film_pressure_max(self, y: np.ndarray, h: np.ndarray) -> float:
+        """``max |p|`` of the state ``y`` (gap ``h``); with surface forces it also sets
+        ``Pi'(h)`` for the error norm of this step attempt."""
+        if self.surface is None:
+            return float(np.abs(y[:self.n]).max())
+        pi, self._dpi_now = self.surface(h[:self.n])
+        return float(np.abs(y[:self.n] - pi).max())
 
     # ------------------------------------------------------------------ discontinuities
     def _restart(self) -> None:
@@ -333,11 +533,12 @@ class DrainageSolver:
         C d)`` with ``h`` the gap at ``y`` and ``C d`` the gap change of the correction ``d``:
         the gap is linear in the pressure, so it is updated with the ``C dy`` each iteration
         needs anyway instead of being recomputed (one dense product per iteration saved)."""
-        d = np.zeros(self.n)
+        d = np.zeros(self.n_y)
         y = y_pred.copy()
         h = h_pred.copy()
         Cd = np.zeros(self.n + 1)
         Cpsi = self.C @ psi
+        extra = self._mass_extra
         dy_norm_old = None
         converged = False
         k = 0
@@ -348,7 +549,9 @@ class DrainageSolver:
                 f = self._rhs(t_new, y, h)
                 if not np.isfinite(f).all():
                     break
-                dy = _lu_solve(self._LU, c * f - Cpsi - Cd[:self.n])
+                Md = Cd[:self.n] if extra is None else np.concatenate(
+                    (Cd[:self.n], extra * d[self.n:]))  # M d: the gap rows are G d
+                dy = _lu_solve(self._LU, c * f - Cpsi - Md)
                 if c != self._c_LU:
                     dy *= 2.0 / (1.0 + self._c_LU / c)
                 Cdy_full = self.C_full @ dy
@@ -414,7 +617,7 @@ class DrainageSolver:
                     self.stats["lu_decompositions"] += 1
                 converged, n_iter, y_new, d, h_new, Cd = self._newton(
                     t_new, y_pred, h_pred, c, psi, scale,
-                    self._p_scale(float(np.abs(y_pred).max())))
+                    self._p_scale(self._film_pressure_max(y_pred, h_pred)))
                 if not converged:
                     if self._jac_current or not self._fresh_jacobian(t_new, y_pred):
                         break
@@ -428,7 +631,7 @@ class DrainageSolver:
                 continue
             safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
             scale = self._h_scale(h_new)
-            p_max = float(np.abs(y_new).max())
+            p_max = self._film_pressure_max(y_new, h_new)
             p_scale = self._p_scale(p_max)
             err_const = bt.ERROR_CONST[order]
             err_norm = self._error_norm(err_const * d, scale, p_scale, err_const * Cd)
@@ -443,6 +646,8 @@ class DrainageSolver:
         # accepted
         self.stats["steps"] += 1
         self._p_peak = max(self._p_peak, p_max)
+        if self.free:
+            self._u_peak = max(self._u_peak, abs(float(y_new[self.n + 1])))
         self.stats["error_estimate"] = max(self.stats["error_estimate"], err_norm)
         self._jac_current = False
         self._n_equal += 1
@@ -510,7 +715,8 @@ class DrainageSolver:
         t_c = t_new if g(t_old) <= 0 else brentq(g, t_old, t_new, xtol=1e-14 * max(1, t_new))
         p_c = interp(t_c)
         i = int(np.argmin(self.gap(t_c, p_c)))
-        self.contact = ContactEvent(time=t_c, radius=float(self.grid.r[i]))
+        self.contact = ContactEvent(time=t_c, radius=float(self.grid.r[i]),
+                                    kind=self.contact_kind)
         return t_c, p_c
 
     def _check_contact(self) -> bool:
@@ -551,25 +757,85 @@ class DrainageSolver:
                 out_p.append(self._D[0].copy())
             j += 1
         if self.terminated:
-            return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
+            return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_y)
         if self.algebraic:
             return self._integrate_algebraic(t_end, te, j, out_t, out_p)
+        self.eval_energy = []
         while self.t < t_end:
             if self.stats["steps"] >= self.max_steps:
                 raise DrainageSolverError(
                     f"numerics.max_steps = {self.max_steps} reached at t = {self.t:.6g} s")
-            self._step(t_end)
+            try:
+                self._step(t_end)
+            except DrainageSolverError:
+                if not self._snapped():
+                    raise
+                out_t, out_p = self._record_snap(te, j, out_t, out_p)
+                break
             stop = self._check_contact()
             t_hi = self.t
+            energy_old = self.energy.copy()
+            if self.free:
+                self._track_free_sphere(self._last[0], t_hi)
             while j < te.size and te[j] <= t_hi:
                 out_t.append(te[j])
                 out_p.append(self._dense(te[j]) if te[j] != t_hi else self._D[0].copy())
+                if self.free:
+                    self.eval_energy.append(
+                        energy_old + self._energy_between(self._last[0], te[j])
+                        if te[j] != t_hi else self.energy.copy())
                 j += 1
             if callback is not None:
                 callback(self.t, t_end)
             if stop:
                 break
-        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
+        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_y)
+
+    def _snapped(self) -> bool:
+        """True when the steps collapsed because an attractive surface force is pulling the
+        film shut: the least film is below :data:`SNAP_GAP` where Pi < 0. A film under a
+        bare vdW law (or any attraction that outgrows the coating's stiffness) jumps to
+        contact in finite time at a diverging speed, which no step control can follow."""
+        if self.surface is None or self.contact is not None:
+            return False
+        h = self.gap(self.t, self._D[0])
+        i = int(np.argmin(h))
+        return bool(h[i] < SNAP_GAP and self.surface(h[i:i + 1])[0][0] < 0.0)
+
+    def _record_snap(self, te, j, out_t, out_p):
+        """The film snapped shut at the current time (the last accepted step; its step size
+        had fallen to ~1e-13 s, so the time is that exact): a contact of kind ``"snap"``.
+        With ``on_contact = "continue"`` the run cannot go on: that is an error saying so."""
+        h = self.gap(self.t, self._D[0])
+        i = int(np.argmin(h))
+        if self.on_contact != "stop":
+            raise DrainageSolverError(
+                f"the film snapped shut at t = {self.t:.9g} s, r = {self.grid.r[i] * 1e6:.4g} um "
+                f"(least film {h[i] * 1e9:.3g} nm under an attractive surface force): a jump to "
+                "contact cannot be continued (numerics.on_contact = 'continue'); regularise "
+                "the attraction with surface_forces.equilibrium_gap, or stop at contact")
+        self.contact = ContactEvent(time=self.t, radius=float(self.grid.r[i]), kind="snap")
+        self.terminated = True  # the protocol loop adds the state at the contact time
+        return out_t, out_p
+
+    def _prescribed_contact(self, t_end: float) -> float:
+        """First time in ``[t, t_end]`` at which a prescribed, oscillating gap
+        ``h0 - X_m(t)`` reaches ``contact_gap`` (sampled at 1/64 of the period, then Brent)."""
+        if self.contact is not None:
+            return math.inf
+        period = 2.0 * math.pi / self._osc[1]
+
+        def g(t: float) -> float:
+            return self.h0 - self.motor_position(t) - self.contact_gap
+
+        n = max(2, int(math.ceil((t_end - self.t) / (period / 64.0))) + 1)
+        ts = np.linspace(self.t, t_end, n)
+        for a, b in zip(ts[:-1], ts[1:], strict=True):
+            if g(a) <= 0.0:
+                return float(a)
+            if g(b) <= 0.0:
+                return brentq(g, float(a), float(b), xtol=1e-14 * max(1.0, float(b)))
+        return math.inf
 
     def _integrate_algebraic(self, t_end, te, j, out_t, out_p):
         """Rigid wall, k = inf: D = h0 - X_m(t) is prescribed and p follows algebraically.
@@ -579,7 +845,9 @@ class DrainageSolver:
         lies beyond it and the solver stops there."""
         v = self._v_eff()
         t_c = math.inf
-        if self.contact is None and v > 0:
+        if self._osc is not None:
+            t_c = self._prescribed_contact(t_end)
+        elif self.contact is None and v > 0:
             t_c = self._t_seg + (self.h0 - self._x_seg - self.contact_gap) / v
             t_c = max(t_c, self.t)
         stop = self.on_contact == "stop" and t_c <= t_end
@@ -589,11 +857,65 @@ class DrainageSolver:
             out_p.append(self._algebraic_pressure(te[j]))
             j += 1
         if t_c <= t_end:
-            self.contact = ContactEvent(time=t_c, radius=0.0)
+            self.contact = ContactEvent(time=t_c, radius=0.0, kind=self.contact_kind)
         self._D[0] = self._algebraic_pressure(t_last)
         self.t = t_last
         self.terminated = stop
-        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n)
+        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_y)
+
+    # ------------------------------------------------------------------ free sphere
+    def power(self, t: float, y: np.ndarray) -> np.ndarray:
+        """``(viscous dissipation rate, external power)`` at state ``y`` (W): the film's
+        ``-2 pi p^T L(h) p = 2 pi sum_f G_f m_f (p_{i+1} - p_i)^2 >= 0`` (the discrete
+        ``int m |grad p|^2 dA``), and the work rate of the applied force and of the motor
+        through the spring, ``F_applied U + k (X_m - Y) V_motor``."""
+        h = self.gap(t, y)
+        p = self.hydrodynamic_pressure(y, h)
+        diss = -2.0 * np.pi * float(p @ self.lub.apply(h, p))
+        ext = 0.0
+        if self.free:
+            n = self.n
+            ext = self.applied_force * float(y[n + 1])
+            if self.k:
+                ext += self.k * (self.motor_position(t) - float(y[n])) * self.motor_velocity(t)
+        return np.array([diss, ext])
+
+    def stored_energy(self, t: float, y: np.ndarray) -> dict[str, float]:
+        """Energies stored at state ``y`` (J): ``kinetic`` 1/2 m U^2, ``elastic``
+        1/2 <sigma, K sigma> (the coating), ``spring`` 1/2 k (X_m - Y)^2 and ``surface``
+        ``int W(h) dA`` (the interaction energy of the film, W(inf) = 0)."""
+        n = self.n
+        h = self.gap(t, y)
+        sigma = y[:n]
+        out = {"kinetic": 0.0, "spring": 0.0,
+               "elastic": 0.5 * float((self.W * sigma) @ (self.K[:n] @ sigma)),
+               "surface": (float(self.W @ self.surface.energy(h[:n]))
+                           if self.surface is not None else 0.0)}
+        if self.free:
+            out["kinetic"] = 0.5 * self.mass * float(y[n + 1]) ** 2
+            if self.k:
+                out["spring"] = 0.5 * self.k * (self.motor_position(t) - float(y[n])) ** 2
+        elif self.inv_k:
+            out["spring"] = 0.5 * float(self.W @ sigma) ** 2 * self.inv_k
+        return out
+
+    def _energy_between(self, t_a: float, t_b: float) -> np.ndarray:
+        """Simpson's rule for the integrals of :meth:`power` over ``[t_a, t_b]`` inside the
+        last step (the step's own polynomial; error O(h^5) per step, below the step's
+        local error)."""
+        if t_b <= t_a:
+            return np.zeros(2)
+        tm = 0.5 * (t_a + t_b)
+        rates = [self.power(t, self._dense(t)) for t in (t_a, tm, t_b)]
+        return (t_b - t_a) / 6.0 * (rates[0] + 4.0 * rates[1] + rates[2])
+
+    def _track_free_sphere(self, t_old: float, t_new: float) -> None:
+        """After a step: accumulate the energy integrals and record the rebound events on
+        the step's polynomial (:class:`ReboundTracker`)."""
+        self.energy = self.energy + self._energy_between(t_old, t_new)
+        n = self.n
+        min_film = float(np.min(self.gap(t_new, self._D[0])))
+        self.rebound.update(t_old, t_new, lambda t: self._dense(t)[n:n + 2], min_film)
 
     def advance_to(self, t: float) -> None:
         """Integrate to exactly ``t`` (or to a terminal contact event before it)."""
@@ -607,27 +929,39 @@ class DrainageSolver:
         xm = self.motor_position(t) if motor_position is None else motor_position
         if h is None:
             h = self.gap(t, p, xm)
-        F = float(self.W @ p)
+        n = self.n
+        F = float(self.W @ p[:n])  # total: film + surface forces (what the spring balances)
+        F_s = 0.0 if self.surface is None else float(self.W @ self.surface(h[:n])[0])
         i = int(np.argmin(h))
-        w0 = float(self.K[0] @ p)
-        return Outputs(time=t, central_gap=float(h[0]), hydrodynamic_force=F,
-                       separation=self.h0 - xm + F * self.inv_k,
-                       spring_deflection=F * self.inv_k, motor_position=xm,
+        w0 = float(self.K[0] @ p[:n])
+        if self.free:
+            Y, U = float(p[n]), float(p[n + 1])
+            separation, deflection = self.h0 - Y, (xm - Y if self.k else 0.0)
+        else:
+            U = math.nan
+            deflection = (F - self.applied_force) * self.inv_k
+            separation = self.h0 - xm + deflection
+        return Outputs(time=t, central_gap=float(h[0]), hydrodynamic_force=F - F_s,
+                       separation=separation, spring_deflection=deflection, motor_position=xm,
                        minimum_gap=float(h[i]), minimum_gap_radius=float(self.grid.r[i]),
                        central_deformation=w0,
-                       contact=self.contact is not None and self.contact.time <= t)
+                       contact=self.contact is not None and self.contact.time <= t,
+                       surface_force=F_s, sphere_velocity=U)
 
     def outputs(self) -> Outputs:
         return self.outputs_at(self.t, self._D[0])
 
     def profile_at(self, t: float, p: np.ndarray, motor_position: float | None = None):
-        """``(r, h, p, w)`` at all nodes (``p(r_max) = 0``)."""
-        pf = np.append(p, 0.0)
-        return self.grid.r.copy(), self.gap(t, p, motor_position), pf, self.K @ p
+        """``(r, h, p, w)`` at all nodes for the state ``p`` (hydrodynamic pressure,
+        ``p(r_max) = 0``; w is the deformation under the total stress)."""
+        h = self.gap(t, p, motor_position)
+        pf = np.append(self.hydrodynamic_pressure(p, h), 0.0)
+        return self.grid.r.copy(), h, pf, self.K @ p[:self.n]
 
     def outer_flux(self, t: float, p: np.ndarray) -> float:
         """Volume flow rate into the domain through r_max (m^3/s, all 2 pi)."""
-        return 2.0 * np.pi * self.lub.outer_flux(self.gap(t, p), p)
+        h = self.gap(t, p)
+        return 2.0 * np.pi * self.lub.outer_flux(h, self.hydrodynamic_pressure(p, h))
 
     def film_volume(self, t: float, p: np.ndarray) -> float:
         """``int 2 pi r h dr`` over the control volumes of the unknowns (discrete, exact)."""
@@ -664,7 +998,11 @@ class DrainageSolver:
             "has_last": np.array(self._last is not None),
             "last_t": np.array(self._last[:3] if self._last else [np.nan] * 3, dtype=float),
             "last_order": np.array(self._last[3] if self._last else 0),
-            "last_D": self._last[4].copy() if self._last else np.zeros((0, self.n)),
+            "last_D": self._last[4].copy() if self._last else np.zeros((0, self.n_y)),
+            "u_peak": np.array(self._u_peak),
+            "energy": self.energy.copy(),
+            "rebound": (self.rebound.as_array() if self.rebound is not None
+                        else np.zeros(0)),
         }
         return st
 
@@ -687,18 +1025,23 @@ class DrainageSolver:
         self._x_seg = float(st["x_seg"])
         self.terminated = bool(st["terminated"])
         self._jac_current = bool(st["jac_current"])
+        self._u_peak = float(st["u_peak"])
+        self.energy = np.array(st["energy"], dtype=float)
+        if self.rebound is not None:
+            self.rebound.load(st["rebound"])
         c = st["contact"]
-        self.contact = ContactEvent(float(c[0]), float(c[1])) if bool(st["has_contact"]) else None
+        self.contact = (ContactEvent(float(c[0]), float(c[1]), self.contact_kind)
+                        if bool(st["has_contact"]) else None)
         for k, v in zip(_STAT_KEYS, st["stats"], strict=True):
             self.stats[k] = float(v) if k == "error_estimate" else int(v)
         if bool(st["has_J"]):
-            if st["J"].shape != (n, n):
+            if st["J"].shape != (self.n_y, self.n_y):
                 raise ValueError("state array J has the wrong shape")
             self._J = np.array(st["J"], dtype=float)
         else:
             self._J = None
         if bool(st["has_LU"]):
-            if st["LU"].shape != (n, n) or st["piv"].shape != (n,):
+            if st["LU"].shape != (self.n_y, self.n_y) or st["piv"].shape != (self.n_y,):
                 raise ValueError("state arrays LU/piv have the wrong shape")
             self._LU = (np.array(st["LU"], dtype=float), np.array(st["piv"], dtype=np.int32))
             self._c_LU = float(st["c_LU"])

@@ -188,7 +188,8 @@ INVALID = [
     *[(lambda v=v: Fluid(shifted_plane=v), "fluid.shifted_plane", txt, "[0, inf)")
       for v, txt in [(-1e-9, "-1e-09 m"), (NAN, "nan m"), (INF, "inf m")]],
     (lambda: Fluid(slip_length=-1e-9), "fluid.slip_length", "-1e-09 m", "[0, inf)"),
-    *[(lambda v=v: Apparatus(spring_constant=v), "apparatus.spring_constant", txt, "(0, inf]")
+    *[(lambda v=v: Apparatus(spring_constant=v), "apparatus.spring_constant", txt,
+       "(0, inf] or none")
       for v, txt in [(0.0, "0.0 N/m"), (-165.3, "-165.3 N/m"), (NAN, "nan N/m"),
                      (-INF, "-inf N/m")]],
     *[(lambda v=v: Apparatus(initial_gap=v), "apparatus.initial_gap", txt, "(0, inf)")

@@ -14,7 +14,8 @@ from drainage_model.cosim.fmi_support import drainage_parameters, drainage_scena
 COARSE = {"numerics.radial_nodes": 80, "numerics.rtol": 1e-5}
 
 #: Outputs compared between the drainage FMU and the direct solver.
-DRAINAGE_OUTPUTS = ("central_gap", "hydrodynamic_force", "spring_deflection", "separation",
+DRAINAGE_OUTPUTS = ("central_gap", "hydrodynamic_force", "surface_force", "spring_deflection",
+                    "separation",
                     "minimum_gap", "minimum_gap_radius", "central_deformation")
 
 

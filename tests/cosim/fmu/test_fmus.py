@@ -87,6 +87,11 @@ def test_drainage_parameters_are_the_scenario_keys(fmus):
     md = read_model_description(str(fmus["SoftContactDrainage"]))
     params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
     flat = flatten_scenario(Scenario.default())
+    # a list parameter is FMI array elements name[1], name[2] (all 0: the empty list)
+    lists = {"surface_forces.surface_potentials": 2}
+    for key, n in lists.items():
+        values = list(flat.pop(key) or ()) + [0.0] * n
+        flat.update({f"{key}[{i + 1}]": values[i] for i in range(n)})
     expected = {k for k in flat if k.split(".")[0] in DRAINAGE_PARAMETER_SECTIONS}
     assert set(params) == expected
     for key in expected:

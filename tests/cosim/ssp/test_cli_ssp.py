@@ -23,8 +23,8 @@ def test_build_ssp_command(tmp_path, ssp_fmu_dir):
     proc = _drainage("build-ssp", "--output", tmp_path / "ssp", "--fmu-dir", ssp_fmu_dir)
     assert proc.returncode == 0, proc.stderr
     assert sorted(p.name for p in (tmp_path / "ssp").iterdir()) == [
-        "ConstantForceDrainage.ssp", "ConstantVelocityApproach.ssp"]
-    assert proc.stdout.count("wrote ") == 2
+        "ConstantForceDrainage.ssp", "ConstantVelocityApproach.ssp", "OscillatoryProbe.ssp"]
+    assert proc.stdout.count("wrote ") == 3
 
 
 @pytest.mark.parametrize("engine", ["fmpy", "libcosim"])
