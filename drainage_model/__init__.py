@@ -30,6 +30,8 @@ if TYPE_CHECKING:  # the same names, for type checkers, IDEs and the layering te
         Scenario,
     )
     from .scenario.toml_io import load_scenario, scenario_from_dict
+    from .solver.dynamic_response import DynamicResponse, dynamic_response
+    from .solver.frequency_response import LinearResponse, linear_response
     from .solver.simulation import Profile, Result, simulate
     from .solver.stepper import ContactEvent, DrainageSolver, DrainageSolverError, Outputs
 
@@ -42,6 +44,8 @@ _EXPORTS = {
     **dict.fromkeys(("Profile", "Result", "simulate"), ".solver.simulation"),
     **dict.fromkeys(("ContactEvent", "DrainageSolver", "DrainageSolverError", "Outputs"),
                     ".solver.stepper"),
+    **dict.fromkeys(("DynamicResponse", "dynamic_response"), ".solver.dynamic_response"),
+    **dict.fromkeys(("LinearResponse", "linear_response"), ".solver.frequency_response"),
 }
 
 
@@ -60,8 +64,9 @@ def __dir__() -> list[str]:
 
 
 __all__ = [
-    "Apparatus", "Coating", "ContactEvent", "DrainageSolver", "DrainageSolverError", "Fluid",
-    "Geometry", "Numerics", "Outputs", "ParameterError", "Profile", "Protocol", "Result",
-    "Scenario", "ScenarioFileError", "load_scenario", "scenario_from_dict", "simulate",
+    "Apparatus", "Coating", "ContactEvent", "DrainageSolver", "DrainageSolverError",
+    "DynamicResponse", "Fluid", "Geometry", "LinearResponse", "Numerics", "Outputs",
+    "ParameterError", "Profile", "Protocol", "Result", "Scenario", "ScenarioFileError",
+    "dynamic_response", "linear_response", "load_scenario", "scenario_from_dict", "simulate",
 ]
 __version__ = "0.1.0"

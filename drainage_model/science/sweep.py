@@ -595,7 +595,14 @@ def _swept_values(result: SweepResult) -> dict[str, list[Any]]:
     from ..scenario.toml_io import flatten_scenario
 
     flats = [flatten_scenario(s) for s in result.spec.scenarios]
-    return {k: [f[k] for f in flats] for k in result.spec.swept}
+    out: dict[str, list[Any]] = {}
+    for k in result.spec.swept:
+        if all(k in f for f in flats):
+            out[k] = [f[k] for f in flats]
+        else:  # a whole table swept (e.g. protocol.oscillation): its member columns
+            for member in sorted({m for f in flats for m in f if m.startswith(k + ".")}):
+                out[member] = [f.get(member) for f in flats]
+    return out
 
 
 def _cell(value: Any) -> str:

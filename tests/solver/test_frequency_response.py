@@ -407,3 +407,26 @@ def test_api_order_options_and_validation():
         linear_response(s, 10e-9, w, amplitude=10e-9)
     with pytest.raises(ValueError):
         linear_response(s, 10e-9, w, amplitude=-1e-9)
+
+
+def test_phase_limits_of_the_thin_layers_as_the_coating_softens():
+    """D -> 0 (the compliance parameter -> inf): G'/G'' -> 1 for a Winkler layer (phase 45 deg,
+    f* -> 4 (i mu)^(-1/2)) and -> 1/sqrt(3) for the thin incompressible layer (phase 60 deg);
+    at nu_I = 1e4 the exact closed form is at 61.3 deg and the solver's phase equals it."""
+    delta, M = 10e-6, oedometric_modulus(E, 0.3)
+    K = lambda g: np.eye(g.n_nodes) * (delta / M)  # noqa: E731
+    mu = 1e4
+    w = mu * M * D_HS**2 / (24 * ETA * R * delta)
+    d_w = math.sqrt(24 * ETA * w * R * delta / M)
+    grid = response_grid(D_HS, outer_radius=R, sphere_radius=R, elastic_gap=d_w)
+    res, = linear_response(scenario("rigid"), D_HS, w, grid=grid, elastic_matrix=K)
+    assert math.degrees(res.phase) == pytest.approx(45.0, abs=1.0)
+    delta = 80e-9
+    s = scenario("layered", thickness=delta)
+    nu_i = 1e4
+    w = nu_i * (E / 3) * D_HS**3 / (4 * ETA * delta**3)
+    res, = linear_response(s, D_HS, w)
+    exact = ref.thin_incompressible_response(nu_i)
+    assert math.degrees(res.phase) == pytest.approx(
+        math.degrees(math.atan2(exact.real, -exact.imag)), abs=0.2)
+    assert math.degrees(res.phase) == pytest.approx(60.0, abs=2.0)
