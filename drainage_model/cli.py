@@ -379,6 +379,10 @@ def cmd_show(args: argparse.Namespace) -> int:
 
         for text in disjoining_pressure_for(scenario).summary():
             print(f"# surface forces: {text}")
+    from .physics.viscoelastic import rheology_lines
+
+    for text in rheology_lines(scenario.coating):
+        print(f"# {text}")
     return EXIT_OK
 
 
@@ -847,8 +851,12 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("-s", "--scenario", action="append", metavar="S.toml",
                      help="scenario of the experiment: once for all files or once per file "
                           "(default: the scenario in a timeseries.csv header)")
-    fit.add_argument("--fit", action="append", choices=["shifted_plane", "youngs_modulus"],
-                     help="parameter to fit (repeatable; default shifted_plane)")
+    fit.add_argument("--fit", action="append",
+                     choices=["shifted_plane", "youngs_modulus", "retardation_time",
+                              "relaxation_time"],
+                     help="parameter to fit (repeatable; default shifted_plane); "
+                          "retardation_time needs coating.rheology = 'kelvin_voigt', "
+                          "relaxation_time 'standard_linear_solid'")
     fit.add_argument("--initial", action="append", metavar="NAME=VALUE",
                      help="starting value, e.g. shifted_plane='10 nm'; a bare number is SI "
                           "(default: the scenario's value)")

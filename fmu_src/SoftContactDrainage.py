@@ -171,4 +171,6 @@ class SoftContactDrainage(GuardedSlave):
             return got.shape in ((0,), (n,))
         from drainage_model.solver.bdf_tables import MAX_ORDER
 
-        return got.ndim == 2 and got.shape[1] == n and got.shape[0] <= MAX_ORDER + 1
+        # the difference array holds a viscoelastic coating's creep states too (n_state wide)
+        width = getattr(self._solver, "n_state", n)
+        return got.ndim == 2 and got.shape[1] == width and got.shape[0] <= MAX_ORDER + 1

@@ -43,6 +43,8 @@ from .errors import ParameterError
 
 __all__ = [
     "COATING_MODELS",
+    "RHEOLOGY_MODELS",
+    "PRONY_MAX_TERMS",
     "DOUBLE_LAYER_MODELS",
     "ON_CONTACT_CHOICES",
     "SLIP_WALLS_CHOICES",
@@ -75,6 +77,11 @@ __all__ = [
 ]
 
 COATING_MODELS = ("layered", "half_space", "rigid")
+#: ``coating.rheology``: an elastic layer, or one with memory (issue 16; creep form in
+#: :mod:`drainage_model.physics.viscoelastic`).
+RHEOLOGY_MODELS = ("elastic", "kelvin_voigt", "standard_linear_solid", "prony")
+#: Most terms of ``coating.prony_terms`` (the flat/FMU form has this many modulus/time pairs).
+PRONY_MAX_TERMS = 5
 SLIP_WALLS_CHOICES = ("one", "both")
 ON_CONTACT_CHOICES = ("stop", "continue")
 #: ``surface_forces.double_layer``: how two charged surfaces interact across the electrolyte
@@ -229,6 +236,64 @@ def _set(obj: Any, attr: str, value: Any) -> None:
     object.__setattr__(obj, attr, value)
 
 
+_PRONY_FORMS = "[{modulus = 2e5, relaxation_time = 0.1}, ...] (SI; units in a scenario file)"
+
+
+def _prony_terms(raw: Any, *, required: bool) -> tuple[tuple[float, float], ...]:
+    """``coating.prony_terms`` as a tuple of ``(E_i, tau_i)`` pairs (Pa, s): each term a
+    mapping ``{modulus, relaxation_time}`` or a pair; moduli and times > 0 and finite, times
+    strictly increasing (unsorted or repeated times are errors naming the term), at most
+    :data:`PRONY_MAX_TERMS` terms, at least one when ``required``."""
+    name = "coating.prony_terms"
+    if raw is None:
+        raw = ()
+    if isinstance(raw, (str, bytes, Mapping)) or not hasattr(raw, "__iter__"):
+        raise ParameterError(name, raw, _PRONY_FORMS, valid_label="values",
+                             requirement="must be a list of Prony terms (a CSV file is read by "
+                                         "the scenario loader)")
+    terms = []
+    for i, term in enumerate(raw, 1):
+        where = f"{name}[{i}]"
+        if isinstance(term, Mapping):
+            unknown = sorted(set(term) - {"modulus", "relaxation_time"})
+            if unknown or len(term) != 2:
+                raise ParameterError(where, dict(term), "{modulus, relaxation_time}",
+                                     valid_label="values",
+                                     requirement="must have the keys modulus and "
+                                                 "relaxation_time" + (
+                                                     f" (unknown: {', '.join(unknown)})"
+                                                     if unknown else ""))
+            modulus, tau = term["modulus"], term["relaxation_time"]
+        else:
+            try:
+                modulus, tau = term
+            except (TypeError, ValueError):
+                raise ParameterError(where, term, _PRONY_FORMS, valid_label="values",
+                                     requirement="must be a table {modulus, relaxation_time} "
+                                                 "or a pair (E_i, tau_i)") from None
+        modulus = _positive(f"{where}.modulus", modulus, "Pa")
+        tau = _positive(f"{where}.relaxation_time", tau, "s")
+        if terms and not tau > terms[-1][1]:
+            what = "repeats" if tau == terms[-1][1] else "is not after"
+            raise ParameterError(
+                f"{where}.relaxation_time", tau, f"> {_fnum(terms[-1][1])} s", unit="s",
+                requirement=f"{what} the previous term's relaxation time "
+                            f"{_fnum(terms[-1][1])} s (the terms must have strictly "
+                            "increasing relaxation times; merge repeated ones by adding "
+                            "their moduli)")
+        terms.append((modulus, tau))
+    if len(terms) > PRONY_MAX_TERMS:
+        raise ParameterError(name, len(terms), f"1 to {PRONY_MAX_TERMS} terms",
+                             valid_label="values",
+                             requirement=f"has {len(terms)} terms, at most {PRONY_MAX_TERMS} "
+                                         "are supported")
+    if required and not terms:
+        raise ParameterError(name, [], f"1 to {PRONY_MAX_TERMS} terms", valid_label="values",
+                             requirement="must not be empty with coating.rheology = 'prony' "
+                                         "(give the relaxation terms E_i, tau_i)")
+    return tuple(terms)
+
+
 # --------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Geometry:
@@ -251,6 +316,25 @@ class Coating:
     delta)), ``"half_space"`` (``delta -> inf``; ``thickness`` is ignored) or ``"rigid"`` (no
     deformation; the elastic keys are ignored). Ignored keys may be ``None``; if given they
     must still be positive (``inf`` allowed) so that no NaN or sign error hides in a file.
+
+    ``rheology`` (issue 16; not with ``"rigid"``): ``"elastic"`` (default), or a linear
+    viscoelastic layer with a time-independent ``poisson_ratio``, in the parameters users know
+    (Young's moduli; the solver uses E* = E/(1 - nu^2) of each, see
+    :mod:`drainage_model.physics.viscoelastic` for the creep form it integrates):
+
+    * ``"kelvin_voigt"``: ``youngs_modulus`` is the long-time E, with ``retardation_time``
+      tau or ``solid_viscosity`` eta_s = E tau (one of the two); instantaneously rigid;
+    * ``"standard_linear_solid"``: ``youngs_modulus`` = E_inf (relaxed),
+      ``instantaneous_modulus`` = E_0 > E_inf and the *relaxation* time ``relaxation_time``
+      of E(t) = E_inf + (E_0 - E_inf) exp(-t/tau_R) (its retardation time, tau_R E_0/E_inf, is
+      derived: the two differ);
+    * ``"prony"``: ``youngs_modulus`` = E_inf and ``prony_terms``, the relaxation series
+      E(t) = E_inf + sum E_i exp(-t/tau_i) as ``(E_i, tau_i)`` pairs (tables
+      ``{modulus, relaxation_time}`` accepted; a CSV file in a scenario file), 1 to
+      :data:`PRONY_MAX_TERMS` terms with strictly increasing times.
+
+    The scalar keys are 0 when not given (``None`` is read as 0: the FMU convention); a key
+    the rheology does not use is ignored (the scenario loader warns).
     """
 
     model: str = field(
@@ -271,6 +355,38 @@ class Coating:
         default=0.5,
         metadata=_meta("dimensionless", "number", "Poisson ratio nu in [0, 0.5] (not rigid)",
                        optional=True),
+    )
+    rheology: str = field(
+        default="elastic",
+        metadata=_meta(None, "choice", "coating rheology (memory of the layer; not rigid)",
+                       choices=RHEOLOGY_MODELS),
+    )
+    retardation_time: float | None = field(
+        default=0.0,
+        metadata=_meta("time", "quantity", "Kelvin-Voigt retardation time tau = eta_s/E "
+                       "(kelvin_voigt; 0: not given)", optional=True),
+    )
+    solid_viscosity: float | None = field(
+        default=0.0,
+        metadata=_meta("viscosity", "quantity", "Kelvin-Voigt solid viscosity eta_s, instead "
+                       "of retardation_time (kelvin_voigt; 0: not given)", optional=True),
+    )
+    instantaneous_modulus: float | None = field(
+        default=0.0,
+        metadata=_meta("pressure", "quantity", "instantaneous (glassy) Young's modulus E_0 > "
+                       "youngs_modulus = E_inf (standard_linear_solid; 0: not given)",
+                       optional=True, **_band(1e3, 1e12, "1 kPa to 1 TPa", "MPa")),
+    )
+    relaxation_time: float | None = field(
+        default=0.0,
+        metadata=_meta("time", "quantity", "stress relaxation time tau_R of E(t) "
+                       "(standard_linear_solid; 0: not given)", optional=True),
+    )
+    prony_terms: tuple[tuple[float, float], ...] = field(
+        default=(),
+        metadata=_meta(None, "prony_terms", "relaxation Prony series E(t) = youngs_modulus + "
+                       "sum E_i exp(-t/tau_i): a list of {modulus, relaxation_time} tables, "
+                       "or a CSV file (prony)"),
     )
 
     def __post_init__(self) -> None:
@@ -298,6 +414,79 @@ class Coating:
         _set(self, "thickness", t)
         _set(self, "youngs_modulus", e)
         _set(self, "poisson_ratio", nu)
+        self._check_rheology(model, e)
+
+    def _check_rheology(self, model: str, e: float | None) -> None:
+        """Validate the viscoelastic keys (issue 16): the keys of the chosen rheology must be
+        > 0 (0 or none: not given), the others >= 0 (ignored); E_0 > E_inf; a Prony series
+        non-empty with strictly increasing relaxation times."""
+        rheology = _choice("coating.rheology", self.rheology, RHEOLOGY_MODELS)
+        if model == "rigid" and rheology != "elastic":
+            raise ParameterError("coating.rheology", rheology, "'elastic' with coating.model "
+                                 "= 'rigid'", valid_label="values",
+                                 requirement="needs a deformable coating ('layered' or "
+                                             "'half_space'): a rigid wall has no rheology")
+        scalars = {"retardation_time": "s", "solid_viscosity": "Pa*s",
+                   "instantaneous_modulus": "Pa", "relaxation_time": "s"}
+        values = {}
+        for key, unit in scalars.items():
+            raw = getattr(self, key)
+            raw = 0.0 if raw is None else raw
+            values[key] = _nonnegative(f"coating.{key}", raw, unit,
+                                       note="0 means not given")
+            if math.isinf(values[key]):
+                raise ParameterError(f"coating.{key}", values[key], "[0, inf)", unit=unit,
+                                     requirement="must be finite")
+            _set(self, key, values[key])
+        terms = _prony_terms(self.prony_terms, required=rheology == "prony")
+        _set(self, "prony_terms", terms)
+
+        def need(key: str, hint: str = "") -> None:
+            if values[key] <= 0.0:
+                unit = scalars[key]
+                raise ParameterError(
+                    f"coating.{key}", values[key], "(0, inf)", unit=unit,
+                    requirement=f"must be > 0 {unit} (required by coating.rheology = "
+                                f"{rheology!r}){hint}")
+
+        if rheology == "kelvin_voigt":
+            tau, eta = values["retardation_time"], values["solid_viscosity"]
+            if tau > 0.0 and eta > 0.0:
+                raise ParameterError(
+                    "coating.solid_viscosity", eta, "0 when coating.retardation_time is given",
+                    unit="Pa*s", requirement="cannot be combined with coating.retardation_time"
+                    " (give one: tau = eta_s / E)")
+            if tau == 0.0 and eta == 0.0:
+                hint = ("; coating.relaxation_time is given, but a Kelvin-Voigt solid creeps "
+                        "with its retardation time tau = eta_s/E (it has no relaxation time)"
+                        if values["relaxation_time"] > 0 else
+                        "; or give coating.solid_viscosity")
+                need("retardation_time", hint)
+        elif rheology == "standard_linear_solid":
+            hint = ("; coating.retardation_time is given, but the standard linear solid takes "
+                    "the relaxation time tau_R of E(t) (its retardation time is tau_R E_0/E_inf, "
+                    "derived)" if values["retardation_time"] > 0 else "")
+            need("instantaneous_modulus")
+            need("relaxation_time", hint)
+            e0 = values["instantaneous_modulus"]
+            if e is not None and not e0 > e:
+                raise ParameterError(
+                    "coating.instantaneous_modulus", e0, f"> coating.youngs_modulus = {e!r} Pa",
+                    unit="Pa", requirement=f"must be > coating.youngs_modulus = {_fnum(e)} Pa "
+                    "(the relaxed modulus E_inf; E(t) relaxes from E_0 down to E_inf)")
+
+    @property
+    def viscoelastic(self) -> bool:
+        """True for a rheology with memory (``rheology`` not ``"elastic"``)."""
+        return self.rheology != "elastic"
+
+    @property
+    def effective_retardation_time(self) -> float:
+        """Kelvin-Voigt: ``retardation_time``, or ``solid_viscosity / youngs_modulus``."""
+        if self.retardation_time:
+            return float(self.retardation_time)
+        assert self.youngs_modulus is not None
+        return float(self.solid_viscosity) / self.youngs_modulus
 
     @property
     def reduced_modulus(self) -> float:

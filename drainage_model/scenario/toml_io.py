@@ -13,6 +13,11 @@ valid file invalid; quantities are numbers in SI or strings with units)::
     thickness = "54 um"                # layered only
     youngs_modulus = "1.05 MPa"        # not for rigid
     poisson_ratio = 0.5                # not for rigid
+    rheology = "elastic"               # | "kelvin_voigt" | "standard_linear_solid" | "prony"
+    retardation_time = "2 s"           # kelvin_voigt: tau = eta_s/E (or solid_viscosity)
+    instantaneous_modulus = "3 MPa"    # standard_linear_solid: E_0 (youngs_modulus = E_inf)
+    relaxation_time = "1 s"            # standard_linear_solid: tau_R of E(t)
+    prony_terms = [{modulus = "0.5 MPa", relaxation_time = "0.1 s"}]  # prony (or "terms.csv")
     [fluid]
     viscosity = "0.2 Pa*s"
     shifted_plane = "35 nm"
@@ -95,7 +100,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from .errors import ParameterError, PlausibilityWarning, ScenarioFileError, format_value
-from .parameters import SECTIONS, Oscillation, Scenario
+from .parameters import PRONY_MAX_TERMS, SECTIONS, Oscillation, Scenario
 from .units import DIMENSIONS, format_quantity, to_si, unit_factor
 
 __all__ = [
@@ -153,6 +158,9 @@ def _build_specs() -> dict[str, ParameterSpec]:
             if meta.get("kind") == "oscillation":
                 specs.update(_table_specs(section, f, Oscillation))
                 continue
+            if meta.get("kind") == "prony_terms":
+                specs.update(_prony_specs(section, f))
+                continue
             specs[name] = ParameterSpec(
                 name=name,
                 section=section,
@@ -189,9 +197,39 @@ def _table_specs(section: str, f: dataclasses.Field, cls: type) -> dict[str, Par
     return out
 
 
+#: Flat (and FMU) form of ``coating.prony_terms``: ``coating.prony_modulus_k`` and
+#: ``coating.prony_relaxation_time_k``, k = 1 .. PRONY_MAX_TERMS (0: no term k).
+_PRONY_MEMBERS = (("modulus", "pressure", "prony_modulus_{k}", "Prony relaxation modulus E_{k}"),
+                  ("relaxation_time", "time", "prony_relaxation_time_{k}",
+                   "Prony relaxation time tau_{k}"))
+
+
+def _prony_specs(section: str, f: dataclasses.Field) -> dict[str, ParameterSpec]:
+    """``coating.prony_terms`` (kind ``"prony_terms"``: a list of tables or a CSV file in a
+    scenario file) and its flat members, one modulus and one relaxation time per term
+    (quantities, default 0 = no such term): FMI 2.0 has no table parameters, so the FMU,
+    sweeps and the CSV headers use these."""
+    name = f"{section}.{f.name}"
+    out = {name: ParameterSpec(name, section, f.name, "prony_terms", None, "", False, (),
+                               f.metadata.get("doc", ""), ())}
+    for k in range(1, PRONY_MAX_TERMS + 1):
+        for _member, dim, key, doc in _PRONY_MEMBERS:
+            dotted = f"{section}.{key.format(k=k)}"
+            out[dotted] = ParameterSpec(
+                name=dotted, section=section, key=key.format(k=k), kind="quantity",
+                dimension=dim, unit=DIMENSIONS[dim], optional=True, choices=(),
+                description=doc.format(k=k) + " of coating.prony_terms (rheology 'prony'; "
+                "0: no term)", default=0.0)
+    return out
+
+
+def _is_prony_member(key: str) -> bool:
+    return key.startswith(("prony_modulus_", "prony_relaxation_time_"))
+
+
 _SPECS = _build_specs()
 #: Table-valued fields (their members are the flat parameters).
-_TABLE_KINDS = ("oscillation",)
+_TABLE_KINDS = ("oscillation", "prony_terms")
 #: Keys of [protocol] that make a motor program (no spring: no motor).
 _PROGRAM_KEYS = ("segments", "trajectory")
 
@@ -242,10 +280,95 @@ def _convert(spec: ParameterSpec, value: Any) -> Any:
                                  valid_label="values", requirement="must be a list")
         return tuple(to_si(v, spec.dimension or "dimensionless", f"{spec.name}[{i}]")
                      for i, v in enumerate(value))
+    if kind == "prony_terms":
+        return _convert_prony(value)
     if kind == "str" and not isinstance(value, str):
         raise ParameterError(spec.name, value, "a string", valid_label="values",
                              requirement="must be a string")
     return value  # int / choice: validated by the dataclass
+
+
+def _convert_prony(value: Any) -> Any:
+    """``coating.prony_terms`` from a file or flat map: a CSV file name (columns ``modulus``
+    and ``relaxation_time``, units in brackets, e.g. ``modulus [MPa]``; bare names are SI), or
+    a list of ``{modulus, relaxation_time}`` tables / pairs with unit strings or SI numbers;
+    the dataclass checks the values."""
+    if isinstance(value, (str, os.PathLike)):
+        return _read_prony_csv(value)
+    if isinstance(value, Mapping) or not isinstance(value, (list, tuple)):
+        return value  # refused by the dataclass, which names the forms
+    out = []
+    for i, term in enumerate(value, 1):
+        where = f"coating.prony_terms[{i}]"
+        if isinstance(term, Mapping):
+            term = dict(term)
+            for key, dim in (("modulus", "pressure"), ("relaxation_time", "time")):
+                if key in term and term[key] is not None:
+                    term[key] = to_si(term[key], dim, f"{where}.{key}")
+            out.append(term)
+        elif isinstance(term, (list, tuple)) and len(term) == 2:
+            out.append((to_si(term[0], "pressure", f"{where}.modulus"),
+                         to_si(term[1], "time", f"{where}.relaxation_time")))
+        else:
+            out.append(term)
+    return tuple(out)
+
+
+def _read_prony_csv(path: Any) -> tuple[tuple[float, float], ...]:
+    """The Prony terms of a CSV file (see :func:`_convert_prony`): UTF-8 (a byte-order mark
+    allowed), ``#`` comment and blank lines skipped, a ``,``, ``;`` or tab delimiter; errors
+    name the file and line. (Read here with :mod:`csv`: this module may not import
+    :mod:`.csv_io`, which imports it.)"""
+    import csv
+    import re
+
+    name = "coating.prony_terms"
+    what = "a CSV file with columns modulus and relaxation_time"
+
+    def fail(requirement: str) -> ParameterError:
+        return ParameterError(name, os.fspath(path), what, valid_label="values",
+                              requirement=requirement)
+
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            text = fh.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise fail(f"cannot be read: {exc}") from None
+    lines = [(i, line) for i, line in enumerate(text.splitlines(), 1)
+             if line.strip() and not line.lstrip().startswith("#")]
+    if not lines:
+        raise fail("has no header row")
+    header = lines[0][1]
+    delimiter = next((d for d in (";", "\t", ",") if d in header), ",")
+    rows = list(csv.reader([line for _, line in lines], delimiter=delimiter))
+    columns: dict[str, tuple[int, float]] = {}
+    for i, cell in enumerate(rows[0]):
+        m = re.fullmatch(r"\s*([A-Za-z_]+)\s*(?:\[(.*)\])?\s*", cell)
+        if not m or m.group(1) not in ("modulus", "relaxation_time"):
+            continue
+        dim = "pressure" if m.group(1) == "modulus" else "time"
+        factor = 1.0 if not m.group(2) else to_si(f"1 {m.group(2)}", dim,
+                                                  f"{name} ({path}: {cell.strip()})")
+        columns[m.group(1)] = (i, factor)
+    missing = [c for c in ("modulus", "relaxation_time") if c not in columns]
+    if missing:
+        raise fail(f"has no column {' or '.join(missing)} (found {rows[0]}; e.g. "
+                   "'modulus [MPa]', 'relaxation_time [s]')")
+    terms = []
+    for (number, _), row in zip(lines[1:], rows[1:], strict=True):
+        if not any(c.strip() for c in row):
+            continue
+        values = []
+        for key in ("modulus", "relaxation_time"):
+            i, factor = columns[key]
+            cell = row[i].strip() if i < len(row) else ""
+            try:
+                values.append(float(cell) * factor)
+            except ValueError:
+                raise fail(f"line {number}, column {key!r}: cannot read {cell!r} as a "
+                           "number") from None
+        terms.append((values[0], values[1]))
+    return tuple(terms)
 
 
 #: Example lists of the ``quantity_list`` parameters in error messages, by dimension.
@@ -351,6 +474,9 @@ def _scenario_from_dict(data: Mapping[str, Any], default_name: str | None,
             dotted = f"{section}.{key}"
             if key not in keys:
                 raise _unknown(dotted, str(key), keys, "key")
+            if dotted == "coating.prony_terms" and isinstance(value, str) and \
+                    base_dir is not None and not os.path.isabs(os.path.expanduser(value)):
+                value = os.path.join(os.fspath(base_dir), value)  # relative to the file
             converted[key] = _convert(_SPECS[dotted], value)
             given[dotted] = value
         if section == "coating":
@@ -422,9 +548,21 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
             if dataclasses.is_dataclass(value):  # protocol.oscillation
                 table[f.name] = dataclasses.asdict(value)
                 continue
+            if f.metadata.get("kind") == "prony_terms":
+                if value:
+                    table[f.name] = [{"modulus": e, "relaxation_time": tau}
+                                     for e, tau in value]
+                continue
+            if section == "coating" and f.name in _RHEOLOGY_SCALARS and value == 0.0:
+                continue  # not given (the default)
             table[f.name] = list(value) if isinstance(value, tuple) else value
         out[section] = table
     return out
+
+
+#: The viscoelastic coating keys whose 0 means "not given" (left out of a written file).
+_RHEOLOGY_SCALARS = ("retardation_time", "solid_viscosity", "instantaneous_modulus",
+                     "relaxation_time")
 
 
 def _segment_table(segment: tuple) -> dict[str, Any]:
@@ -464,6 +602,13 @@ def flatten_scenario(scenario: Scenario) -> dict[str, Any]:
         obj = getattr(scenario, section)
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
+            if f.metadata.get("kind") == "prony_terms":
+                for k in range(1, PRONY_MAX_TERMS + 1):
+                    # a term not in the series: none (0 in the FMU), not written to headers
+                    term = value[k - 1] if k <= len(value) else (None, None)
+                    for j, (_member, _dim, key, _doc) in enumerate(_PRONY_MEMBERS):
+                        flat[f"{section}.{key.format(k=k)}"] = term[j]
+                continue
             if f.metadata.get("kind") in _TABLE_KINDS:
                 for member in dataclasses.fields(Oscillation):
                     flat[f"{section}.{f.name}.{member.name}"] = (
@@ -492,6 +637,7 @@ def scenario_from_flat(values: Mapping[str, Any], base: Scenario | None = None) 
     name = base.name
     options = list(_SPECS)
     members: dict[str, Any] = {}
+    prony: dict[str, Any] = {}
     for dotted, value in values.items():
         spec = _SPECS.get(dotted)
         if spec is None:
@@ -500,10 +646,14 @@ def scenario_from_flat(values: Mapping[str, Any], base: Scenario | None = None) 
             name = _convert(spec, value)
         elif "." in spec.key:  # a member of protocol.oscillation
             members[spec.key.split(".", 1)[1]] = _convert(spec, value)
+        elif spec.section == "coating" and _is_prony_member(spec.key):
+            prony[spec.key] = _convert(spec, value)
         else:
             updates[spec.section][spec.key] = _convert(spec, value)
     if members:
         _apply_oscillation_members(updates["protocol"], members, base.protocol.oscillation)
+    if prony:
+        _apply_prony_members(updates["coating"], prony, base.coating.prony_terms)
     if updates["apparatus"].get("spring_constant", base.apparatus.spring_constant) is None:
         # a sphere on no spring has no motor: the motor keys not given here are off (the
         # base's motor program does not apply); a motor key given is checked by Scenario
@@ -519,6 +669,40 @@ def scenario_from_flat(values: Mapping[str, Any], base: Scenario | None = None) 
         for section, changes in updates.items()
     }
     return Scenario(name=name, **sections)
+
+
+def _apply_prony_members(coating: dict[str, Any], members: dict[str, Any],
+                         base: tuple[tuple[float, float], ...]) -> None:
+    """Merge flat ``coating.prony_modulus_k`` / ``prony_relaxation_time_k`` values into the
+    coating updates: they replace term k of the base's series (a whole ``coating.prony_terms``
+    given too wins, and its members must then be unset); a term with both members 0 (or none)
+    is no term, one with a single member set is an error naming the other."""
+    given = {k: v for k, v in members.items() if v not in (None, 0.0)}
+    if "prony_terms" in coating:
+        if given:
+            key = sorted(given)[0]
+            raise ParameterError(f"coating.{key}", given[key], "0 when coating.prony_terms "
+                                 "is given", requirement="cannot be combined with "
+                                 "coating.prony_terms (give the series one way)")
+        return
+    pairs = [list(base[k]) if k < len(base) else [0.0, 0.0] for k in range(PRONY_MAX_TERMS)]
+    for key, value in members.items():
+        member, k = key.rsplit("_", 1)
+        pairs[int(k) - 1][0 if member == "prony_modulus" else 1] = (
+            0.0 if value is None else value)
+    terms = []
+    for k, (e, tau) in enumerate(pairs, 1):
+        if e == 0.0 and tau == 0.0:
+            continue
+        if e == 0.0 or tau == 0.0:
+            missing, other = (("prony_modulus", tau) if e == 0.0
+                              else ("prony_relaxation_time", e))
+            raise ParameterError(f"coating.{missing}_{k}", 0.0, "> 0 (term given)",
+                                 requirement=f"must be > 0: term {k} of the Prony series has "
+                                             f"only its other member set ({other!r} SI; both "
+                                             "0: no term)")
+        terms.append((e, tau))
+    coating["prony_terms"] = tuple(terms)
 
 
 def _apply_oscillation_members(protocol: dict[str, Any], members: dict[str, Any],
@@ -615,6 +799,40 @@ def _ignored_force_keys(scenario: Scenario, given: Mapping[str, Any]) -> list[st
     return messages
 
 
+#: The viscoelastic keys each rheology uses.
+_RHEOLOGY_KEYS = {"elastic": (), "kelvin_voigt": ("retardation_time", "solid_viscosity"),
+                  "standard_linear_solid": ("instantaneous_modulus", "relaxation_time"),
+                  "prony": ("prony_terms",)}
+
+
+def _ignored_rheology_keys(scenario: Scenario, given: Mapping[str, Any]) -> list[str]:
+    """Viscoelastic keys given that the coating's rheology does not use (e.g. a
+    ``retardation_time`` with the standard linear solid, whose input is the relaxation time:
+    the most common mix-up)."""
+    rheology = scenario.coating.rheology
+    used = _RHEOLOGY_KEYS.get(rheology, ())
+    messages = []
+    for key in ("retardation_time", "solid_viscosity", "instantaneous_modulus",
+                "relaxation_time", "prony_terms"):
+        raw = given.get(f"coating.{key}")
+        if key in used or not _given(raw) or (key != "prony_terms" and
+                                              getattr(scenario.coating, key) == 0.0) or (
+                key == "prony_terms" and not scenario.coating.prony_terms):
+            continue
+        users = [r for r, keys in _RHEOLOGY_KEYS.items() if key in keys]
+        note = ""
+        if key == "retardation_time" and rheology in ("standard_linear_solid", "prony"):
+            note = ("; relaxation and retardation times differ: this rheology takes "
+                    "relaxation times (of E(t)) and derives its retardation times")
+        if key == "relaxation_time" and rheology == "kelvin_voigt":
+            note = ("; a Kelvin-Voigt solid is given by its retardation time tau = eta_s/E")
+        messages.append(
+            f"coating.{key} = {format_value(raw)} is ignored by coating.rheology = "
+            f"{rheology!r} (the key is used only by {', '.join(repr(u) for u in users)})"
+            f"{note}: remove it or change the rheology")
+    return messages
+
+
 PLAUSIBILITY_CHECKS = ("bands", "ignored", "times")
 
 
@@ -676,6 +894,7 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
                     f"{c.model!r} ({reason}; the key is used only by {users}): remove it "
                     "or change the model")
     if "ignored" in checks:
+        messages += _ignored_rheology_keys(scenario, given)
         messages += _ignored_force_keys(scenario, given)
         raw = given.get("protocol.trajectory_interpolation")
         if scenario.protocol.trajectory is None and _given(raw) and \

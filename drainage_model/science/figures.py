@@ -625,6 +625,53 @@ def fig6a_vdw(runs: Runs, facts: dict):
     return fig
 
 
+#: Retardation times (s) of the Kelvin-Voigt coatings of :func:`fig4b_viscoelastic`.
+FIG4B_RETARDATION_TIMES = (1.0, 10.0, 30.0)
+
+
+def fig4b_viscoelastic(runs: Runs, facts: dict):
+    """Fig. 4b with a Kelvin-Voigt coating of the same long-time modulus: the central gap
+    vs time and the profile at 100 s for retardation times tau = 1, 10, 30 s against the
+    elastic coating; the wimple's onset (a 0.1 nm feature, every 0.25 s from 40 s) per tau."""
+    base = fig4b_scenario()
+    times = _dense_times(40.0, base.protocol.end_time)
+    cases = [("elastic", base, dict(color="black", label="elastic"))]
+    colors = ("tab:blue", "tab:orange", "tab:red")
+    for tau, color in zip(FIG4B_RETARDATION_TIMES, colors, strict=True):
+        coating = dc.replace(base.coating, rheology="kelvin_voigt", retardation_time=tau)
+        cases.append((f"kv_tau{tau:g}s", dc.replace(base, coating=coating),
+                      dict(color=color, label=f"Kelvin-Voigt, $\\tau$ = {tau:g} s")))
+    fig = _new_figure((6.4, 6.0))
+    top, bottom = fig.subplots(2, 1)
+    t_show = 100.0
+    for key, sc, st in cases:
+        res = runs(variant(sc, profile_times=times, name=f"fig4b-visco-{key}"))
+        t_on = onset_time(res.profiles)
+        p = _profile_at(res, t_show)
+        f = profile_features(p.r, p.gap)
+        facts[f"fig4b_viscoelastic_{key}"] = {
+            "onset_s": t_on, "shape_at_100s": p.shape_class,
+            "central_gap_at_100s_nm": float(p.gap[0] * 1e9),
+            "min_gap_at_100s_nm": float(p.gap.min() * 1e9),
+            "r_d1_at_100s_um": None if f.primary_radius is None else f.primary_radius * 1e6,
+            "central_gap_at_end_nm": float(res.central_gap[-1] * 1e9)}
+        onset = "no onset" if t_on is None else f"onset {t_on:.2f} s"
+        top.plot(res.time, _nm(res.central_gap), **{**st, "label": f"{st['label']} ({onset})"})
+        sel = p.r <= 150e-6
+        bottom.plot(_um(p.r[sel]), _nm(p.gap[sel]), **st)
+    top.set_xlabel("t (s)")
+    top.set_ylabel("central gap h(0) (nm)")
+    top.set_yscale("log")
+    top.legend(fontsize=7)
+    top.grid(alpha=0.3)
+    top.set_title("Fig. 4b with a viscoelastic (Kelvin-Voigt) coating, same long-time E",
+                  fontsize=10)
+    bottom.set_xlabel(r"radial position r ($\mu$m)")
+    bottom.set_ylabel(f"h(r) at {t_show:g} s (nm)")
+    bottom.grid(alpha=0.3)
+    return fig
+
+
 #: Figure name -> (function, one-line description).
 FIGURES: dict[str, tuple[Callable[[Runs, dict], Any], str]] = {
     "fig3a": (fig3a, "wimple profiles through time, T ~ 0.3"),
@@ -635,6 +682,8 @@ FIGURES: dict[str, tuple[Callable[[Runs, dict], Any], str]] = {
     "fig5b": (fig5b, "profiles at 71.2 s, Fig. 4b parameters"),
     "fig6a": (fig6a, "constant-force relaxation with a Stefan-Reynolds fit"),
     "fig6a_vdw": (fig6a_vdw, "Fig. 6a with van der Waals: flat-disk Stefan-Reynolds and model"),
+    "fig4b_viscoelastic": (fig4b_viscoelastic,
+                           "Fig. 4b with Kelvin-Voigt coatings: onset and profiles vs tau"),
     "figS4": (figS4, "sensitivity of the 71.2 s profile to hs and delta"),
 }
 

@@ -105,6 +105,12 @@ FIT_PARAMETERS: dict[str, FitParameter] = {
     # E: soft gels (~100 Pa) to stiff solids (~TPa).
     "youngs_modulus": FitParameter("youngs_modulus", "coating.youngs_modulus", "pressure", "Pa",
                                    "MPa", 1e6, 1e-3, 1e3, (100.0, 10e12)),
+    # a viscoelastic coating's retardation (Kelvin-Voigt) or relaxation (standard linear
+    # solid) time: ms to hours (the scenario must have that rheology)
+    "retardation_time": FitParameter("retardation_time", "coating.retardation_time", "time",
+                                     "s", "s", 1.0, 0.0, 1e-4, (1e-6, 1e6)),
+    "relaxation_time": FitParameter("relaxation_time", "coating.relaxation_time", "time", "s",
+                                    "s", 1.0, 0.0, 1e-4, (1e-6, 1e6)),
 }
 #: Relative forward-difference step (of the parameter value), floored by ``min_step``.
 FD_RELATIVE_STEP = 2e-3

@@ -288,6 +288,24 @@ def _elastic_matrices(scenario, distance: float, grid: RadialGrid,
     return Kf, Kc
 
 
+def _complex_compliance(coating, omega: float) -> complex | None:
+    """A viscoelastic coating's ``J*(w) E_ref = j_0 + sum_k j_k/(1 + i w lambda_k)`` (its
+    creep spectrum, :mod:`drainage_model.physics.viscoelastic`, relative to the relaxed
+    modulus of the elastic matrix): by the correspondence principle the layer answers an
+    oscillation at ``w`` as an elastic one of compliance ``J*(w)``, so ``K -> K J*(w) E_ref``
+    (``nu`` time-independent); ``None`` for an elastic coating."""
+    if getattr(coating, "rheology", "elastic") == "elastic" or coating.model == "rigid":
+        return None
+    from ..physics.viscoelastic import creep_spectrum
+
+    spectrum = creep_spectrum(coating)
+    if spectrum is None:
+        return None
+    j0, jk = spectrum.weights
+    lam = np.asarray(spectrum.retardation_times, dtype=float)
+    return complex(j0 + np.sum(jk / (1.0 + 1j * omega * lam)))
+
+
 def linear_response(scenario, distances: Iterable[float] | float, frequency: float, *,
                     amplitude: float | None = None, radial_nodes: int | None = None,
                     grid: RadialGrid | None = None, estimate_error: bool = True,
@@ -330,6 +348,7 @@ def linear_response(scenario, distances: Iterable[float] | float, frequency: flo
     if grid is None:
         d_e = elastic_gap(scenario, omega) if elastic_matrix is None else crossover_distance(
             R, fl.viscosity, omega, scenario.coating.reduced_modulus)
+    creep = None if elastic_matrix is not None else _complex_compliance(scenario.coating, omega)
     out = []
     for D in ds:
         if not (D > 0.0 and math.isfinite(D)):
@@ -343,6 +362,9 @@ def linear_response(scenario, distances: Iterable[float] | float, frequency: flo
         nested = estimate_error and (gr.n_nodes - 1) % 2 == 0 and gr.n_nodes >= 5
         coarse = RadialGrid(gr.r[::2]) if nested else None
         Kf, Kc = _elastic_matrices(scenario, D, gr, elastic_matrix, coarse)
+        if creep is not None and Kf is not None:
+            Kf = Kf * creep
+            Kc = None if Kc is None else Kc * creep
         G = _System(gr, Kf, mobility, R).stiffness(D, omega)
         err_s = err_l = math.nan
         if coarse is not None:

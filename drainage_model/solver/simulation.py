@@ -128,6 +128,8 @@ def _beyond_film(scenario) -> str:
         parts.append("surface forces")
     if getattr(scenario.apparatus, "mass", 0.0):
         parts.append("free sphere (apparatus.mass > 0)")
+    if getattr(scenario.coating, "rheology", "elastic") != "elastic":
+        parts.append("viscoelastic coating")
     return " and ".join(parts)
 
 

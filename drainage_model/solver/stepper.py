@@ -21,6 +21,36 @@ converges). The local error is controlled on the gap,
 pressure, ``|err p_i| <= max(rtol, 1e-6) max(max |p|, peak |p| so far, 3 eta R V/(h0 + h_s)^2)``,
 which keeps the force controlled where the gap barely feels the pressure (``C p << rtol h``).
 
+Viscoelastic coatings (issue 16, ``coating.rheology`` not ``"elastic"``). For a
+time-independent Poisson ratio the layer's response is ``w = K_1 int J(t - t') dsigma/dt' dt'``
+(``K_1`` the unit-modulus operator, ``K = K_1/E*``), and the Kelvin-chain creep compliance
+``J(t) = J_0 + sum_k J_k (1 - exp(-t/lambda_k))`` (:mod:`drainage_model.physics.viscoelastic`:
+Kelvin-Voigt, standard linear solid and Prony relaxation series converted there) makes it
+
+.. math::  w = K_{ref} [j_0 \\sigma + \\sum_k j_k q_k], \\qquad
+           \\lambda_k \\dot q_k + q_k = \\sigma ,
+
+with ``K_ref`` the elastic matrix of the coating's ``youngs_modulus`` E_ref = 1/J(inf) and
+``j = J E_ref`` (``j_0 + sum j_k = 1``). The ``q_k`` (m n of them) are unknowns of the same
+NDF system, after the Newton unknowns in the state (``D``, ``get_state``), in the error norm on
+the pressure's scale, and map onto the gap. The NDF corrector ``y = y_pred + d``,
+``M (d + psi) = c f(y)`` with ``psi = sum_j gamma_j D_j / alpha_k`` and ``c = h/alpha_k``
+(``alpha_k = (1 - kappa_k) gamma_k``, bdf_tables), is for the q rows
+``lambda_k (d_q + psi_q) = c (sigma - q_k)``: linear and diagonal, so it is solved exactly for
+every iterate,
+
+.. math::  q_k = \\beta_k \\sigma + (1 - \\beta_k)(q_{k,pred} - \\psi_{q_k}), \\qquad
+           \\beta_k = \\frac{c}{\\lambda_k + c} = \\frac{h}{h + \\alpha_k \\lambda_k},
+
+and Newton runs on the n (+2) unknowns alone: the gap moves by ``G_eff dsigma`` with
+``G_eff = J_eff K_ref + k^-1 1 W^T``, ``J_eff = j_0 + sum_k j_k beta_k``, and the iteration
+matrix is ``G_eff - c A^-1 (L + (dL/dh p) G_eff)``: the dense block and its LU keep their size.
+Its Jacobian is kept as its tridiagonal parts (``ve_J`` in the state) and assembled for the
+``c`` of each LU. A Kelvin-Voigt layer (``j_0 = 0``) is instantaneously rigid: its stress is
+algebraic, so it starts (and, under prescribed motion, restarts after a drive discontinuity)
+from the consistent stress of the current gap. An elastic coating runs the unchanged code
+(the same steps, bit for bit).
+
 Contract (cf. scipy ``OdeSolver``):
 
 * ``advance_to(t)`` integrates from ``self.t`` to exactly ``t`` (``t >= self.t``). It returns
@@ -45,6 +75,7 @@ from ..physics.lubrication import LubricationOperator, Mobility
 from ..physics.radial_grid import RadialGrid
 from ..physics.root_finding import brentq  # not scipy.optimize (issue 12)
 from ..physics.surface_forces import disjoining_pressure_for
+from ..physics.viscoelastic import creep_spectrum
 from . import bdf_tables as bt
 from .blas_threads import limit_blas_threads
 from .free_sphere import ReboundTracker
@@ -89,6 +120,37 @@ def _lu_solve(lu_piv, b: np.ndarray) -> np.ndarray:
     if info != 0:
         raise ValueError(f"dgetrs: illegal argument {-info}")
     return x
+
+
+class _ViscoelasticChain:
+    """The Kelvin chain of a viscoelastic coating on ``n`` unknown nodes: weights ``j0``,
+    ``jk`` (compliances relative to the relaxed one, ``J E_ref``; sum 1) and retardation times
+    ``lam`` (s) of :func:`~drainage_model.physics.viscoelastic.creep_spectrum`."""
+
+    def __init__(self, j0: float, jk: np.ndarray, lam: np.ndarray, n: int):
+        self.j0 = float(j0)
+        self.jk = np.asarray(jk, dtype=float)
+        self.lam = np.asarray(lam, dtype=float)
+        self.m = self.lam.size
+        self.n = n
+        self.rate = self.jk / self.lam  # j_k / lambda_k
+
+    @classmethod
+    def of(cls, coating, n: int) -> _ViscoelasticChain | None:
+        spec = creep_spectrum(coating)
+        if spec is None:
+            return None
+        j0, jk = spec.weights
+        return cls(j0, jk, np.array(spec.retardation_times), n)
+
+    def beta(self, c: float) -> np.ndarray:
+        """``beta_k = c/(lambda_k + c) = h/(h + alpha lambda_k)``: the NDF corrector's
+        ``q_k = beta_k sigma + (1 - beta_k)(q_pred - psi_q)`` (module doc)."""
+        return c / (self.lam + c)
+
+    def compliance(self, c: float) -> float:
+        """``J_eff(c) E_ref = j_0 + sum_k j_k beta_k``: the iteration matrix's compliance."""
+        return self.j0 + float(self.jk @ self.beta(c))
 
 
 class DrainageSolverError(RuntimeError):
@@ -220,7 +282,12 @@ class DrainageSolver:
         self.terminated = False
         self.stats = dict(steps=0, rejected_steps=0, newton_iterations=0, nfev=0, njev=0,
                           lu_decompositions=0, error_estimate=0.0)
-        self._D = np.zeros((bt.MAX_ORDER + 3, self.n_y))
+        # viscoelastic coating (issue 16): the Kelvin chain's q_k join the state after the
+        # Newton unknowns (module doc); None for an elastic (or rigid) coating
+        self._ve = _ViscoelasticChain.of(scenario.coating, n)
+        #: width of the state (D, get_state): the Newton unknowns plus m n retarded stresses
+        self.n_state = self.n_y + (0 if self._ve is None else self._ve.m * n)
+        self._D = np.zeros((bt.MAX_ORDER + 3, self.n_state))
         self._order = 1
         self._n_equal = 0
         self._J: np.ndarray | None = None
@@ -248,8 +315,9 @@ class DrainageSolver:
         if self.algebraic:
             self._D[0] = self._algebraic_pressure(0.0)
         elif not self.free and self.inv_k and (
-                self.applied_force or (self.surface is not None and scenario.coating.model == "rigid")):
-            self._D[0] = self._preloaded_stress()
+                self.applied_force
+                or (self.surface is not None and scenario.coating.model == "rigid")):
+            self._D[0, :n] = self._preloaded_stress()
         elif self.free:
             self._D[0, n + 1] = self._U0
             if scenario.coating.model == "rigid":
@@ -257,6 +325,10 @@ class DrainageSolver:
                 # start must be consistent, L(h0) p = -A U0 (an elastic coating starts
                 # stress-free, sigma = 0, and builds its pressure in time)
                 self._D[0, :n] = self._algebraic_pressure(0.0, velocity=self._U0)
+        if self._ve is not None and self._ve.j0 == 0.0:
+            # Kelvin-Voigt: no instantaneous compliance, so the stress is algebraic (index 1)
+            # and must start consistent with the drive (a rigid-like start)
+            self._D[0, :n] = self._ve_consistent_stress(0.0, self._D[0])
 
     # ------------------------------------------------------------------ model pieces
     @property
@@ -318,6 +390,11 @@ class DrainageSolver:
         """``h(r_i)`` at all nodes, including ``r_max``, for the state ``p`` (see
         :attr:`state_vector`; motor position from the current segment unless given). A free
         sphere's position is in the state: the motor then only moves the spring's base."""
+        if self._ve is not None:
+            if self.free:
+                return self.base_gap + self._gap_map(p)
+            xm = self.motor_position(t) if motor_position is None else motor_position
+            return self.base_gap - xm + self._gap_map(p)
         if self.free:
             return self.base_gap + self.C_full @ p
         xm = self.motor_position(t) if motor_position is None else motor_position
@@ -343,20 +420,27 @@ class DrainageSolver:
         # with inertia; Davis, Serayssol & Hinch 1986)
         return np.concatenate((film, (p[n + 1], self._sphere_force(t, p))))
 
-    def _jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
+    def _film_jacobian_parts(self, t: float, p: np.ndarray):
+        """``((lower, diag, upper), (qm, qd, qp))``: the tridiagonal Reynolds operator L(h)
+        and the rows of d(L p)/dh at the state ``p`` (with surface forces, p = sigma - Pi(h),
+        so d(L p)_i/dh_j gains -L_ij Pi'(h_j); p_N = 0 stays fixed; qm enters with a minus
+        sign, d/dh_{i-1} = -qm_i)."""
         h = self.gap(t, p)
         n = self.n
         hydro = p[:n] if self.surface is None else self.hydrodynamic_pressure(p, h)
         (lower, diag, upper), (qm, qd, qp, n) = self.lub.jacobian_parts(h, hydro)
         if self.surface is not None:
-            # p = sigma - Pi(h): d(L p)_i/dh_j gains -L_ij Pi'(h_j) (p_N = 0 stays fixed);
-            # qm enters with a minus sign (d/dh_{i-1} = -qm_i)
             dpi = self.surface(h[:n])[1]
             qd = qd - diag * dpi
             qp = qp.copy()
             qp[:-1] -= upper * dpi[1:]
             qm = qm.copy()
             qm[1:] += lower * dpi[:-1]
+        return (lower, diag, upper), (qm, qd, qp)
+
+    def _jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
+        n = self.n
+        (lower, diag, upper), (qm, qd, qp) = self._film_jacobian_parts(t, p)
         Cf = self.C_full
         J = qd[:, None] * Cf[:n] + qp[:, None] * Cf[1:n + 1]
         J[1:] -= qm[1:, None] * Cf[:n - 1]
@@ -377,7 +461,7 @@ class DrainageSolver:
     def _fresh_jacobian(self, t: float, p: np.ndarray) -> bool:
         """Jacobian at the trial point (LU invalidated); False (and no Jacobian kept) when the
         point left the model (h + hs <= 0 makes it NaN): the caller then shrinks the step."""
-        J = self._jacobian(t, p)
+        J = self._jacobian(t, p) if self._ve is None else self._ve_jacobian_parts(t, p)
         self._LU = None
         if not np.all(np.isfinite(J)):
             self._J = None
@@ -452,6 +536,8 @@ class DrainageSolver:
         C p << rtol h (large gaps with a stiff spring, prescribed motion into a stiff coating);
         a free sphere's velocity error too (its position error is in the gap's).
         Used by the error test, the order selection and Newton's convergence test."""
+        if self._ve is not None:
+            return self._ve_error_norm(e, h_scale, p_scale, Ce)
         if Ce is None:
             Ce = self.C_full @ e
         # ndarray methods, not np.max/np.abs wrappers: this runs ~10 times per step
@@ -515,6 +601,8 @@ class DrainageSolver:
             self._D[0] = self._algebraic_pressure(self.t)
             return
         self._restart()
+        if self._ve is not None and self._ve.j0 == 0.0 and not self.free and not self.inv_k:
+            self._D[0, :self.n] = self._ve_consistent_stress(self.t, self._D[0])
         hmin = float(np.min(self.gap(self.t, self._D[0]))) + self.hs
         self._h_abs = min(self._h_abs, 1e-4 * max(hmin, self.atol) / jump * math.sqrt(self.rtol)
                           * 1e2)
@@ -558,20 +646,38 @@ class DrainageSolver:
             if not np.isfinite(Cdy_full).all():
                 break
             dy_norm = self._error_norm(dy, scale, p_scale, Cdy_full)
-            rate = None if dy_norm_old is None else dy_norm / dy_norm_old
-            if rate is not None and (rate >= 1 or
-                                     rate**(NEWTON_MAXITER - k) / (1 - rate) * dy_norm
-                                     > self.newton_tol):
+            rate = self._newton_rate(dy_norm, dy_norm_old, k)
+            if rate is False:
                 break
-            y += dy
-            d += dy
-            Cd += Cdy_full
-            h += Cdy_full
-            if dy_norm == 0 or (rate is not None and rate / (1 - rate) * dy_norm
-                                < self.newton_tol):
+            if self._newton_update(dy, Cdy_full, dy_norm, rate, y, d, Cd, h):
                 converged = True
                 break
             dy_norm_old = dy_norm
+        return self._newton_result(converged, k, y, d, h, Cd)
+
+    def _newton_rate(self, dy_norm: float, dy_norm_old: float | None, k: int):
+        """The iteration's contraction rate (``None`` on the first iteration), or ``False``
+        when it diverges or cannot reach ``newton_tol`` in the iterations left."""
+        rate = None if dy_norm_old is None else dy_norm / dy_norm_old
+        if rate is not None and (rate >= 1 or
+                                 rate**(NEWTON_MAXITER - k) / (1 - rate) * dy_norm
+                                 > self.newton_tol):
+            return False
+        return rate
+
+    def _newton_update(self, dy, Cdy, dy_norm: float, rate, y, d, Cd, h) -> bool:
+        """Apply a Newton correction in place (state ``y``, total correction ``d``, its gap
+        ``Cd`` and the gap ``h``); True when the iteration has converged."""
+        y += dy
+        d += dy
+        Cd += Cdy
+        h += Cdy
+        return bool(dy_norm == 0 or (rate is not None and rate / (1 - rate) * dy_norm
+                                     < self.newton_tol))
+
+    def _newton_result(self, converged: bool, k: int, y, d, h, Cd):
+        """Count the iterations; a converged point with a closed film (h + hs <= 0) is not
+        accepted."""
         self.stats["newton_iterations"] += k + 1
         if converged and h.min() + self.hs <= 0:
             converged = False
@@ -612,10 +718,12 @@ class DrainageSolver:
                     if not self._fresh_jacobian(t_new, y_pred):
                         break
                 if self._LU is None or not (LU_REUSE_MIN < c / self._c_LU < LU_REUSE_MAX):
-                    self._LU = _lu_factor(self.C - c * self._J)
+                    self._LU = _lu_factor(self.C - c * self._J if self._ve is None
+                                          else self._ve_iteration_matrix(c))
                     self._c_LU = c
                     self.stats["lu_decompositions"] += 1
-                converged, n_iter, y_new, d, h_new, Cd = self._newton(
+                newton = self._newton if self._ve is None else self._newton_ve
+                converged, n_iter, y_new, d, h_new, Cd = newton(
                     t_new, y_pred, h_pred, c, psi, scale,
                     self._p_scale(self._film_pressure_max(y_pred, h_pred)))
                 if not converged:
@@ -691,7 +799,8 @@ class DrainageSolver:
         xm = self.motor_position(self.t)
         film = self.gap(self.t, p) + self.hs
         i = int(np.argmin(film))
-        scale = abs(self.base_gap[i]) + abs(xm) + abs(float(self.C_full[i] @ p)) + self.hs
+        dev = self.C_full[i] @ p if self._ve is None else self._gap_map(p)[i]
+        scale = abs(self.base_gap[i]) + abs(xm) + abs(float(dev)) + self.hs
         resolution = np.finfo(float).eps * scale
         if film[i] > 1e6 * resolution:
             return ""
@@ -757,7 +866,7 @@ class DrainageSolver:
                 out_p.append(self._D[0].copy())
             j += 1
         if self.terminated:
-            return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_y)
+            return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_state)
         if self.algebraic:
             return self._integrate_algebraic(t_end, te, j, out_t, out_p)
         self.eval_energy = []
@@ -789,7 +898,7 @@ class DrainageSolver:
                 callback(self.t, t_end)
             if stop:
                 break
-        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_y)
+        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_state)
 
     def _snapped(self) -> bool:
         """True when the steps collapsed because an attractive surface force is pulling the
@@ -861,7 +970,242 @@ class DrainageSolver:
         self._D[0] = self._algebraic_pressure(t_last)
         self.t = t_last
         self.terminated = stop
-        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_y)
+        return np.array(out_t), np.array(out_p).reshape(len(out_t), self.n_state)
+
+    # ------------------------------------------------------------------ viscoelastic layer
+    def _q(self, y: np.ndarray) -> np.ndarray:
+        """The retarded stresses ``q_k`` of the state ``y`` as an ``(m, n)`` view."""
+        return y[self.n_y:].reshape(self._ve.m, self.n)
+
+    def _ve_compliance_stress(self, y: np.ndarray) -> np.ndarray:
+        """``j_0 sigma + sum_k j_k q_k`` (Pa): the stress whose elastic response (of the
+        relaxed modulus) is the deformation, ``w = K_ref (j_0 sigma + sum_k j_k q_k)``. A
+        vector of the Newton unknowns alone (no q) counts as q = 0."""
+        ve = self._ve
+        out = ve.j0 * y[:self.n]
+        if y.shape[0] > self.n_y:
+            out = out + ve.jk @ self._q(y)
+        return out
+
+    def _deformation(self, y: np.ndarray) -> np.ndarray:
+        """``w`` (m) at all nodes for the state ``y`` (viscoelastic coating)."""
+        return self.K @ self._ve_compliance_stress(y)
+
+    def _gap_map(self, y: np.ndarray) -> np.ndarray:
+        """The linear part of the gap, ``h - base + X_m``, of the state ``y``: deformation,
+        spring (``W^T sigma / k``) and a free sphere's ``-Y`` (viscoelastic coating)."""
+        g = self._deformation(y)
+        if self.free:
+            return g - y[self.n]
+        if self.inv_k:
+            g = g + self.inv_k * float(self.W @ y[:self.n])
+        return g
+
+    def _ve_error_norm(self, e: np.ndarray, h_scale: np.ndarray, p_scale: float,
+                       Ce: np.ndarray | None = None) -> float:
+        """:meth:`_error_norm` with the retarded stresses: the gap (all of the state maps onto
+        it), the film pressure, every ``q_k`` on the pressure's scale, a free sphere's
+        velocity."""
+        if Ce is None:
+            Ce = self._gap_map(e)
+        n = self.n
+        e_p = e[:n] if self.surface is None else e[:n] - self._dpi_now * Ce[:n]
+        norm = max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e_p).max()) / p_scale,
+                   float(np.abs(e[self.n_y:]).max()) / p_scale)
+        if self.free:
+            norm = max(norm, abs(float(e[n + 1])) / self._u_scale())
+        return norm
+
+    def _ve_jacobian_parts(self, t: float, p: np.ndarray) -> np.ndarray:
+        """The tridiagonal parts of the Jacobian, ``(lower, diag, upper, qm, qd, qp)`` as a
+        ``(6, n)`` array (lower/upper padded with a 0): ``J = A^-1 (L + (dL/dh p) G_eff)``
+        is assembled from them for the gap map ``G_eff`` of the step's ``c``
+        (:meth:`_ve_iteration_matrix`), since the eliminated ``q_k`` make it depend on c."""
+        n = self.n
+        (lower, diag, upper), (qm, qd, qp) = self._film_jacobian_parts(t, p)
+        parts = np.zeros((6, n))
+        parts[0, :-1] = lower
+        parts[1] = diag
+        parts[2, :-1] = upper
+        parts[3], parts[4], parts[5] = qm, qd, qp
+        self.stats["njev"] += 1
+        return parts
+
+    def _ve_gap_matrix(self, c: float) -> np.ndarray:
+        """``G_eff = dh/dy`` at all nodes with the q_k eliminated: ``J_eff K_ref`` (``J_eff =
+        j_0 + sum j_k beta_k``) plus the spring's ``1 W^T/k``, or a free sphere's ``-1``
+        column; shape ``(n + 1, n_y)``."""
+        n = self.n
+        s = self._ve.compliance(c)
+        if self.free:
+            G = np.zeros((n + 1, n + 2))
+            G[:, :n] = s * self.K
+            G[:, n] = -1.0
+            return G
+        return s * self.K + self.inv_k * np.outer(np.ones(n + 1), self.W)
+
+    def _ve_iteration_matrix(self, c: float) -> np.ndarray:
+        """``M_eff - c J_eff`` (n_y x n_y): the Newton matrix of the NDF corrector with the
+        linear, diagonal q equations eliminated exactly (module doc)."""
+        n = self.n
+        Cf = self._ve_gap_matrix(c)
+        lower, diag, upper, qm, qd, qp = self._J
+        J = qd[:, None] * Cf[:n] + qp[:, None] * Cf[1:n + 1]
+        J[1:] -= qm[1:, None] * Cf[:n - 1]
+        idx = np.arange(n)
+        J[idx, idx] += diag
+        J[idx[:-1], idx[:-1] + 1] += upper[:-1]
+        J[idx[:-1] + 1, idx[:-1]] += lower[:-1]
+        J /= self.A[:, None]
+        if self.free:
+            extra = np.zeros((2, self.n_y))
+            extra[0, n + 1] = 1.0
+            extra[1, :n] = -self.W
+            extra[1, n] = -self.k
+            J = np.vstack((J, extra))
+            M = np.zeros((n + 2, n + 2))
+            M[:n] = Cf[:n]
+            M[n, n] = 1.0
+            M[n + 1, n + 1] = self.mass
+        else:
+            M = Cf[:n]
+        return M - c * J
+
+    def _ve_rhs(self, t: float, y: np.ndarray, h: np.ndarray) -> np.ndarray:
+        """Right-hand side of the Newton unknowns' rows for the full state ``y`` (a hook:
+        tests drive the layer with a prescribed load through it)."""
+        return self._rhs(t, y[:self.n_y], h)
+
+    def _newton_ve(self, t_new, y_pred, h_pred, c, psi, scale, p_scale):
+        """:meth:`_newton` for a viscoelastic coating. The q equations
+        ``lambda_k (d_q + psi_q) = c (sigma - q)`` are linear and diagonal: they are solved
+        exactly for every iterate, ``d_q = beta_k (sigma_pred + d_sigma - q_pred) -
+        (1 - beta_k) psi_q``, so Newton runs on the n_y unknowns alone with the gap rows
+        ``G (d + psi) = c f`` (``G`` the full linear gap map) and the iteration matrix of
+        :meth:`_ve_iteration_matrix`; the gap moves by ``G_eff dy`` per correction."""
+        ve = self._ve
+        n, ny, m = self.n, self.n_y, ve.m
+        beta = ve.beta(c)
+        s = ve.j0 + float(ve.jk @ beta)
+        d = np.zeros(self.n_state)
+        d[ny:] = (beta[:, None] * (y_pred[:n] - self._q(y_pred))
+                  - (1.0 - beta)[:, None] * self._q(psi)).ravel()
+        y = y_pred + d
+        Cd = self._gap_map(d)  # the gap change of the q part of the first iterate
+        h = h_pred + Cd
+        Gpsi = self._gap_map(psi)[:n]
+        if self.free:
+            Gpsi = np.concatenate((Gpsi, (psi[n], self.mass * psi[n + 1])))
+        extra = self._mass_extra
+        beta_rep = np.repeat(beta, n)
+        dy_norm_old = None
+        converged = False
+        k = 0
+        for k in range(NEWTON_MAXITER):
+            with np.errstate(all="ignore"):
+                f = self._ve_rhs(t_new, y, h)
+                if not np.isfinite(f).all():
+                    break
+                Md = Cd[:n] if extra is None else np.concatenate((Cd[:n], extra * d[n:ny]))
+                dy = _lu_solve(self._LU, c * f - Gpsi - Md)
+                if c != self._c_LU:
+                    dy *= 2.0 / (1.0 + self._c_LU / c)
+                Cdy_full = s * (self.K @ dy[:n])
+                if self.free:
+                    Cdy_full -= dy[n]
+                elif self.inv_k:
+                    Cdy_full += self.inv_k * float(self.W @ dy[:n])
+                dq = beta_rep * np.tile(dy[:n], m)
+            if not (np.isfinite(Cdy_full).all() and np.isfinite(dy).all()):
+                break
+            dy_full = np.concatenate((dy, dq))
+            dy_norm = self._ve_error_norm(dy_full, scale, p_scale, Cdy_full)
+            rate = self._newton_rate(dy_norm, dy_norm_old, k)
+            if rate is False:
+                break
+            if self._newton_update(dy_full, Cdy_full, dy_norm, rate, y, d, Cd, h):
+                converged = True
+                break
+            dy_norm_old = dy_norm
+        return self._newton_result(converged, k, y, d, h, Cd)
+
+    def _ve_consistent_stress(self, t: float, y: np.ndarray) -> np.ndarray:
+        """The stress of an instantaneously rigid layer (Kelvin-Voigt, ``j_0 = 0``) that is
+        consistent with the drive at ``t``: the gap rows ``A^-1 L(h)(sigma - Pi) =
+        -v + sum_k (j_k/lambda_k) K (sigma - q_k) (+ W^T sigma'/k)`` solved for sigma at the
+        current gap (v: the motor's velocity, or a free sphere's U); on a spring the force
+        ``W^T sigma`` keeps its value and the spring's rate is the extra unknown."""
+        ve = self._ve
+        n = self.n
+        h = self.gap(t, y)
+        (lower, diag, upper), _ = self.lub.jacobian_parts(h, np.zeros(n))
+        L = np.diag(diag)
+        idx = np.arange(n - 1)
+        L[idx, idx + 1] = upper
+        L[idx + 1, idx] = lower
+        L /= self.A[:, None]
+        Kn = self.K[:n]
+        M = L - float(ve.rate.sum()) * Kn
+        rhs = -(Kn @ (ve.rate @ self._q(y))) if y.shape[0] > self.n_y else np.zeros(n)
+        if self.surface is not None:
+            rhs = rhs + L @ self.surface(h[:n])[0]
+        v = float(y[n + 1]) if self.free else self.motor_velocity(t)
+        rhs = rhs - v
+        if self.free or not self.inv_k:
+            return np.linalg.solve(M, rhs)
+        big = np.zeros((n + 1, n + 1))
+        big[:n, :n] = M
+        big[:n, n] = -1.0
+        big[n, :n] = self.W
+        sol = np.linalg.solve(big, np.concatenate((rhs, [float(self.W @ y[:n])])))
+        return sol[:n]
+
+    def layer_energy(self, y: np.ndarray) -> float:
+        """Energy stored in a viscoelastic layer (J): ``1/2 j_0 <sigma, K sigma> +
+        1/2 sum_k j_k <q_k, K q_k>`` (``<f, g> = sum W f g``, the discrete int f g dA; the
+        Kelvin chain's springs); the elastic ``1/2 <sigma, K sigma>`` when elastic."""
+        n = self.n
+        sigma = y[:n]
+        if self._ve is None:
+            return 0.5 * float((self.W * sigma) @ (self.K[:n] @ sigma))
+        ve = self._ve
+        e = 0.5 * ve.j0 * float((self.W * sigma) @ (self.K[:n] @ sigma))
+        for k, q in enumerate(self._q(y)):
+            e += 0.5 * ve.jk[k] * float((self.W * q) @ (self.K[:n] @ q))
+        return e
+
+    def layer_dissipation(self, y: np.ndarray) -> float:
+        """Dissipation rate in a viscoelastic layer (W): ``sum_k j_k lambda_k <q_k', K q_k'>
+        = sum_k (j_k/lambda_k) <sigma - q_k, K (sigma - q_k)> >= 0`` (the Kelvin chain's
+        dashpots); 0 when elastic."""
+        if self._ve is None:
+            return 0.0
+        n = self.n
+        out = 0.0
+        for k, q in enumerate(self._q(y)):
+            r = y[:n] - q
+            out += self._ve.rate[k] * float((self.W * r) @ (self.K[:n] @ r))
+        return out
+
+    def layer_power(self, y: np.ndarray, *, symmetric: bool = True) -> float:
+        """Power the stress puts into a viscoelastic layer through its retarded part (W),
+        ``<sigma, K sum_k j_k q_k'>`` with ``q_k' = (sigma - q_k)/lambda_k`` (the
+        instantaneous part ``j_0 <sigma, K sigma'>`` is the exact derivative of
+        ``1/2 j_0 <sigma, K sigma>``); 0 when elastic. ``symmetric`` (default): with the
+        W-symmetric part of the discrete operator, ``(<sigma, K g> + <g, K sigma>)/2``, the
+        one for which ``power = d/dt layer_energy + layer_dissipation`` holds exactly for
+        the semi-discrete system (``W K`` itself is not symmetric: the two differ by the
+        space discretisation error of K)."""
+        if self._ve is None:
+            return 0.0
+        n = self.n
+        sigma = y[:n]
+        qdot = (self._ve.jk / self._ve.lam) @ (sigma[None, :] - self._q(y))
+        Kn = self.K[:n]
+        forward = float((self.W * sigma) @ (Kn @ qdot))
+        if not symmetric:
+            return forward
+        return 0.5 * (forward + float((self.W * qdot) @ (Kn @ sigma)))
 
     # ------------------------------------------------------------------ free sphere
     def power(self, t: float, y: np.ndarray) -> np.ndarray:
@@ -872,6 +1216,8 @@ class DrainageSolver:
         h = self.gap(t, y)
         p = self.hydrodynamic_pressure(y, h)
         diss = -2.0 * np.pi * float(p @ self.lub.apply(h, p))
+        if self._ve is not None:
+            diss += self.layer_dissipation(y)
         ext = 0.0
         if self.free:
             n = self.n
@@ -888,7 +1234,8 @@ class DrainageSolver:
         h = self.gap(t, y)
         sigma = y[:n]
         out = {"kinetic": 0.0, "spring": 0.0,
-               "elastic": 0.5 * float((self.W * sigma) @ (self.K[:n] @ sigma)),
+               "elastic": (0.5 * float((self.W * sigma) @ (self.K[:n] @ sigma))
+                           if self._ve is None else self.layer_energy(y)),
                "surface": (float(self.W @ self.surface.energy(h[:n]))
                            if self.surface is not None else 0.0)}
         if self.free:
@@ -933,7 +1280,8 @@ class DrainageSolver:
         F = float(self.W @ p[:n])  # total: film + surface forces (what the spring balances)
         F_s = 0.0 if self.surface is None else float(self.W @ self.surface(h[:n])[0])
         i = int(np.argmin(h))
-        w0 = float(self.K[0] @ p[:n])
+        w0 = float(self.K[0] @ p[:n]) if self._ve is None else float(
+            self.K[0] @ self._ve_compliance_stress(p))
         if self.free:
             Y, U = float(p[n]), float(p[n + 1])
             separation, deflection = self.h0 - Y, (xm - Y if self.k else 0.0)
@@ -956,7 +1304,8 @@ class DrainageSolver:
         ``p(r_max) = 0``; w is the deformation under the total stress)."""
         h = self.gap(t, p, motor_position)
         pf = np.append(self.hydrodynamic_pressure(p, h), 0.0)
-        return self.grid.r.copy(), h, pf, self.K @ p[:self.n]
+        w = self.K @ p[:self.n] if self._ve is None else self._deformation(p)
+        return self.grid.r.copy(), h, pf, w
 
     def outer_flux(self, t: float, p: np.ndarray) -> float:
         """Volume flow rate into the domain through r_max (m^3/s, all 2 pi)."""
@@ -990,7 +1339,8 @@ class DrainageSolver:
                                 if self.contact else [np.nan, np.nan]),
             "stats": np.array([float(self.stats[k]) for k in _STAT_KEYS]),
             "has_J": np.array(self._J is not None),
-            "J": self._J.copy() if self._J is not None else np.zeros((0, 0)),
+            "J": (self._J.copy() if self._J is not None and self._ve is None
+                  else np.zeros((0, 0))),
             "has_LU": np.array(self._LU is not None),
             "c_LU": np.array(self._c_LU),
             "LU": self._LU[0].copy() if self._LU is not None else np.zeros((0, 0)),
@@ -998,12 +1348,14 @@ class DrainageSolver:
             "has_last": np.array(self._last is not None),
             "last_t": np.array(self._last[:3] if self._last else [np.nan] * 3, dtype=float),
             "last_order": np.array(self._last[3] if self._last else 0),
-            "last_D": self._last[4].copy() if self._last else np.zeros((0, self.n_y)),
+            "last_D": self._last[4].copy() if self._last else np.zeros((0, self.n_state)),
             "u_peak": np.array(self._u_peak),
             "energy": self.energy.copy(),
             "rebound": (self.rebound.as_array() if self.rebound is not None
                         else np.zeros(0)),
         }
+        if self._ve is not None:  # the Jacobian's tridiagonal parts (fixed shape)
+            st["ve_J"] = self._J.copy() if self._J is not None else np.zeros((6, self.n))
         return st
 
     def set_state(self, st: dict[str, np.ndarray]) -> None:
@@ -1034,7 +1386,11 @@ class DrainageSolver:
                         if bool(st["has_contact"]) else None)
         for k, v in zip(_STAT_KEYS, st["stats"], strict=True):
             self.stats[k] = float(v) if k == "error_estimate" else int(v)
-        if bool(st["has_J"]):
+        if bool(st["has_J"]) and self._ve is not None:
+            if st["ve_J"].shape != (6, self.n):
+                raise ValueError("state array ve_J has the wrong shape")
+            self._J = np.array(st["ve_J"], dtype=float)
+        elif bool(st["has_J"]):
             if st["J"].shape != (self.n_y, self.n_y):
                 raise ValueError("state array J has the wrong shape")
             self._J = np.array(st["J"], dtype=float)

@@ -337,7 +337,10 @@ def test_flat_names():
         f"{section}.{key}"
         for section, keys in [
             ("geometry", ["sphere_radius"]),
-            ("coating", ["model", "thickness", "youngs_modulus", "poisson_ratio"]),
+            ("coating", ["model", "thickness", "youngs_modulus", "poisson_ratio", "rheology",
+                         "retardation_time", "solid_viscosity", "instantaneous_modulus",
+                         "relaxation_time"]
+             + [f"prony_{m}_{k}" for k in range(1, 6) for m in ("modulus", "relaxation_time")]),
             ("fluid", ["viscosity", "shifted_plane", "slip_length", "slip_walls"]),
             ("apparatus", ["spring_constant", "initial_gap", "mass", "initial_velocity",
                            "applied_force"]),

@@ -95,3 +95,10 @@ def test_bad_surface_force_parameter_is_fatal_and_named(slave):
                             "surface_forces.surface_potentials[2]": 0.1}) == FATAL
     assert any("surface_potentials" in e for e in s2.errors()), s2.messages
     assert math.isnan(s2.get("central_gap"))
+
+
+def test_viscoelastic_fmu_equals_the_direct_solver_and_rolls_back(slave):
+    """A Kelvin-Voigt coating: the creep states q_k live in the FMU state too."""
+    params = {"coating.rheology": "kelvin_voigt", "coating.retardation_time": 5.0,
+              "numerics.radial_nodes": 80, "numerics.rtol": 1e-5}
+    _bit_identical_with_rollback(slave, params, 0.5, 40, 40, "kv")
