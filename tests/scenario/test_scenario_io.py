@@ -559,3 +559,16 @@ def test_non_utf8_csv_names_file_and_line(tmp_path):
     path.write_bytes(b"time,gap\n0,1\n# \xb5m\n")
     with pytest.raises(ValueError, match=r"latin1.csv: line 3: not UTF-8 text \(byte 0xb5\)"):
         read_timeseries(path)
+
+
+def test_examples_of_the_new_physics_load():
+    """The shipped examples beyond the paper's film model (issues 14-16) are valid files."""
+    sf = load_scenario(EXAMPLES / "surface_forces.toml")
+    assert sf.surface_forces.hamaker_constant == 4e-19 and sf.surface_forces.equilibrium_gap == 5e-10
+    bounce = load_scenario(EXAMPLES / "bounce.toml")
+    assert bounce.apparatus.spring_constant is None and bounce.apparatus.free_sphere
+    assert bounce.protocol.drive_velocity == 0.0
+    cycle = load_scenario(EXAMPLES / "cycle.toml")
+    assert len(cycle.protocol.segments) == 4 and cycle.protocol.oscillation.frequency == 0.5
+    visco = load_scenario(EXAMPLES / "viscoelastic.toml")
+    assert visco.coating.rheology == "kelvin_voigt" and visco.coating.retardation_time == 10.0

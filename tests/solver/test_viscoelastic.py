@@ -273,6 +273,9 @@ def _phi(kind, lam, compliances, nodes=300):
     if kind == "half_space":
         coat = dict(model="half_space", thickness=None, youngs_modulus=2.4515e7)  # eps = 1e-3
         rmax = 0.5 * R  # the half-space's 1/r far field: 0.1 R costs 8e-4 (measured)
+    elif kind == "thin":  # thin incompressible: nu = 1/2, a 2 um layer (eps ~ 3e-6)
+        coat = dict(model="layered", thickness=2e-6, poisson_ratio=0.5, youngs_modulus=1e5)
+        rmax = 0.1 * R
     else:  # Winkler: nu = 0, a 2 um layer on the thin-layer operator
         coat = dict(model="layered", thickness=2e-6, poisson_ratio=0.0, youngs_modulus=1.26e5)
         rmax = 0.1 * R
@@ -305,13 +308,16 @@ def _phi(kind, lam, compliances, nodes=300):
 @pytest.mark.parametrize("kind, lam, table", [
     ("half_space", 0.1, 0.86139), ("half_space", 1.0, 0.44792),
     ("winkler", 0.3, 0.66401), ("winkler", 3.0, 0.20777),
+    ("thin", 0.1, 0.81154), ("thin", 1.0, 0.34357),
 ])
 def test_steady_approach_phi_table(kind, lam, table):
     """F = F_rigid [1 - c_el eps Phi(Lambda)] at first order in the compliance, Lambda =
     V tau/D. Measured at eps = 1e-3 and 5e-4 (half-space eps = eta V R^1.5/(E* D^2.5);
     Winkler (12/5) eta R delta V/(M D^3) = 4.5e-3 and half), linear extrapolation: all seven
     tabulated Lambda within 2.0e-4 (half-space, r_max = 0.5 R) and 3.8e-4 (Winkler); the grid
-    (300 vs 600 nodes) changes them by < 2e-5. Asserted to 1e-3."""
+    (300 vs 600 nodes) changes them by < 2e-5. The thin incompressible layer at eps ~ 3e-6
+    (a compliance so small that the extrapolation changes Phi by 1e-5): 1.5e-5 at Lambda = 1.
+    Asserted to 1e-3."""
     assert _phi(kind, lam, (1.0, 2.0)) == pytest.approx(table, abs=1e-3)
 
 
