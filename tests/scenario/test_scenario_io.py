@@ -564,7 +564,8 @@ def test_non_utf8_csv_names_file_and_line(tmp_path):
 def test_examples_of_the_new_physics_load():
     """The shipped examples beyond the paper's film model (issues 14-16) are valid files."""
     sf = load_scenario(EXAMPLES / "surface_forces.toml")
-    assert sf.surface_forces.hamaker_constant == 4e-19 and sf.surface_forces.equilibrium_gap == 5e-10
+    assert sf.surface_forces.hamaker_constant == 4e-19
+    assert sf.surface_forces.equilibrium_gap == 5e-10
     bounce = load_scenario(EXAMPLES / "bounce.toml")
     assert bounce.apparatus.spring_constant is None and bounce.apparatus.free_sphere
     assert bounce.protocol.drive_velocity == 0.0
