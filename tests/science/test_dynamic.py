@@ -132,3 +132,23 @@ def test_cli_dynamic_writes_csv_and_plot(tmp_path):
                           "--frequency", "10 m", "--amplitude", "0.5 nm", "--distances",
                           "50 nm"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.startswith("drainage: error: ")
+
+
+def test_cli_dynamic_runs_several_frequencies_on_dask(tmp_path):
+    toml = tmp_path / "rigid.toml"
+    toml.write_text('[geometry]\nsphere_radius = "10 mm"\n[coating]\nmodel = "rigid"\n'
+                    '[fluid]\nviscosity = "1 mPa*s"\nshifted_plane = "0 nm"\n'
+                    '[apparatus]\nspring_constant = "inf"\n[numerics]\nradial_nodes = 101\n')
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "drainage_model.cli", "dynamic", str(toml),
+                           "--frequency", "1 Hz, 10 Hz", "--amplitude", "0.5 nm",
+                           "--distances", "100 nm", "--method", "frequency", "--workers", "2",
+                           "--no-plot", "--output", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    loss = []
+    for f in ("1", "10"):
+        lines = [ln for ln in (out / f"dynamic_{f}Hz.csv").read_text().splitlines()
+                 if not ln.startswith("#")]
+        loss.append(float(lines[1].split(",")[2]))
+    assert loss[1] == pytest.approx(10 * loss[0], rel=1e-9)  # a rigid wall: G'' ~ w
