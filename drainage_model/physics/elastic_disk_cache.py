@@ -127,8 +127,7 @@ def disk_cache_dir() -> Path | None:
 def _environment_key() -> str:
     """The part of the key that is fixed for the process: code and library versions, CPU."""
     import platform
-
-    import scipy
+    from importlib.metadata import PackageNotFoundError, version
 
     from . import elastic_matrix, layered_kernel
 
@@ -146,9 +145,15 @@ def _environment_key() -> str:
         except ImportError:
             feats = {}
     cpu = ",".join(sorted(k for k, v in feats.items() if v))
+    try:  # the installed version, without importing scipy (~0.15 s)
+        scipy_version = version("scipy")
+    except PackageNotFoundError:
+        import scipy
+
+        scipy_version = scipy.__version__
     return (f"format={FORMAT_VERSION}\nkernel={ELASTIC_KERNEL_VERSION}\n"
             f"kernel_source={src.hexdigest()}\nnumpy={np.__version__}\n"
-            f"scipy={scipy.__version__}\nmachine={platform.machine()}\n"
+            f"scipy={scipy_version}\nmachine={platform.machine()}\n"
             f"cpu={hashlib.sha256(cpu.encode()).hexdigest()[:16]}\n")
 
 

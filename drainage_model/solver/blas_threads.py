@@ -1,8 +1,9 @@
 """Keep BLAS/LAPACK single-threaded for the solver's small dense algebra.
 
 On 2-core machines a threaded OpenBLAS made the N ~ 200 LU factorisations of the Newton matrix
-up to 45x slower (measured). scipy may load its own OpenBLAS when
-``scipy.linalg`` is first imported, so the limit is applied after that import. Set the
+up to 45x slower (measured). scipy loads its own OpenBLAS with its LAPACK wrapper, so the limit
+is applied after that is loaded (:mod:`.lapack`; every other scipy BLAS user links the same
+library). Set the
 environment variable ``DRAINAGE_BLAS_THREADS`` (e.g. to 2) to choose another count, or to
 ``0`` to leave the process's BLAS alone.
 """
@@ -12,7 +13,7 @@ from __future__ import annotations
 import os
 from functools import lru_cache
 
-import scipy.linalg  # noqa: F401  (load every BLAS the solver uses before limiting them)
+from . import lapack  # noqa: F401  (load scipy's BLAS before limiting it)
 
 
 @lru_cache(maxsize=1)

@@ -68,7 +68,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg.lapack import dgetrf, dgetrs
 
 from ..physics.elastic_operator import elastic_matrix_for
 from ..physics.lubrication import LubricationOperator, Mobility
@@ -79,6 +78,7 @@ from ..physics.viscoelastic import creep_spectrum
 from . import bdf_tables as bt
 from .blas_threads import limit_blas_threads
 from .free_sphere import ReboundTracker
+from .lapack import dgetrf, dgetrs  # not scipy.linalg: its import costs ~0.25 s
 from .numerics_plan import default_grid, plan_numerics, rtol_for  # noqa: F401  (default_grid re-exported)
 from .result import ContactEvent
 
