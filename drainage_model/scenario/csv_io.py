@@ -142,13 +142,16 @@ def _result_lines(result: Any) -> list[str]:
     if contact is not None:
         lines.append(f"result.contact_time = {_toml_value(float(contact.time))}")
         lines.append(f"result.contact_radius = {_toml_value(float(contact.radius))}")
+        kind = str(getattr(contact, "kind", "closed"))
+        lines.append(f"result.contact_kind = {_toml_value(kind)}")
     estimate = getattr(result, "error_estimate", None)
     if estimate is not None:  # the run's own error estimate (SI; force relative to max |F|)
         import dataclasses
 
         for f in dataclasses.fields(estimate):
-            lines.append(f"result.error_estimate.{f.name} = "
-                         f"{_toml_value(getattr(estimate, f.name))}")
+            value = getattr(estimate, f.name)
+            if value is not None:  # e.g. contact_time: only where both runs met a contact
+                lines.append(f"result.error_estimate.{f.name} = {_toml_value(value)}")
     rebound = getattr(result, "rebound", None)
     if rebound is not None:  # a free sphere's impact (SI; NaN: not reached in the run)
         for name in ("turning_time", "least_separation", "minimum_gap", "contact_time",
