@@ -424,13 +424,14 @@ def cmd_examples(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _require(module: str, command: str) -> None:
-    """Exit 2 with an install hint if an optional dependency is missing."""
+def _require(module: str, command: str, alternative: str = "") -> None:
+    """Exit 2 with an install hint (and ``alternative``, a way around it) if an optional
+    dependency is missing."""
     import importlib.util
 
     if importlib.util.find_spec(module) is None:
         raise CommandError(f"'drainage {command}' needs the Python package {module!r}: "
-                           "pip install 'drainage-model[science]'")
+                           "pip install 'drainage-model[science]'" + alternative)
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -561,7 +562,7 @@ def cmd_indent(args: argparse.Namespace) -> int:
     out = OutputDir(args.output)
     out.check()
     if out.root is not None and args.plot:
-        _require("matplotlib", "indent")
+        _require("matplotlib", "indent", ", or --no-plot")
     try:
         data = read_indentation_csv(args.data)
         result = data.fit(radius=radius, thickness=thickness, poisson=args.poisson,
@@ -616,6 +617,8 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
         raise CommandError(f"--amplitude = {args.amplitude!r} is invalid: must be a length > 0")
     out = OutputDir(args.output)
     out.check()
+    if out.root is not None and args.plot:
+        _require("matplotlib", "dynamic", ", or --no-plot")  # before the runs, not after
     if len(freqs) > 1 and args.workers != 1:
         for module in ("distributed",):
             _require(module, "dynamic")

@@ -42,6 +42,10 @@ DYNAMIC_COLUMNS = ("distance", "G_storage", "G_loss", "force_amplitude", "phase"
 PERIODS, SETTLE = 8, 4
 #: Samples per period of the Fourier projection.
 SAMPLES = 64
+#: Least separation amplitude, as a share of the motor's, from which the time method reads G*
+#: (a spring much softer than the contact leaves the sphere nearly still: D1 = a k/(k + G*),
+#: and the stepper's tolerance on the force then swamps it).
+MIN_SEPARATION_SHARE = 0.02
 
 
 @dataclass(frozen=True)
@@ -151,6 +155,14 @@ def _time_point(scenario, distance: float, frequency: float, amplitude: float,
     g = g_star(SETTLE, PERIODS)
     earlier = g_star(SETTLE - 2, SETTLE)
     d_amp = abs(_harmonic(t[SETTLE * SAMPLES:], sep[SETTLE * SAMPLES:], w))
+    if d_amp < MIN_SEPARATION_SHARE * amplitude:
+        k = sc.apparatus.spring_constant
+        raise RuntimeError(
+            f"at distance {distance:.6g} m the spring (apparatus.spring_constant = {k!r} N/m) is "
+            f"far softer than the contact (|G*| ~ {abs(g):.3g} N/m): the sphere moves "
+            f"{d_amp / amplitude:.2g} of the motor amplitude, too little for the time stepper "
+            "to resolve G* from it; give a stiffer spring (\"inf\": prescribed motion, the "
+            "contact's G* is the same) or use method = 'frequency'")
     return DynamicPoint(distance=distance, frequency=frequency, G_storage=g.real,
                         G_loss=g.imag, force_amplitude=abs(g) * d_amp,
                         phase=math.atan2(g.imag, g.real), amplitude=d_amp, method="time",

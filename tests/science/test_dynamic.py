@@ -152,3 +152,10 @@ def test_cli_dynamic_runs_several_frequencies_on_dask(tmp_path):
                  if not ln.startswith("#")]
         loss.append(float(lines[1].split(",")[2]))
     assert loss[1] == pytest.approx(10 * loss[0], rel=1e-9)  # a rigid wall: G'' ~ w
+
+
+def test_a_spring_far_softer_than_the_contact_is_refused_with_a_reason():
+    """k = 0.05 N/m against |G*| = 1184 N/m: the sphere moves 4e-5 of the motor amplitude."""
+    with pytest.raises(RuntimeError, match="far softer than the contact"):
+        dynamic_response(_scenario("rigid", 101, spring=0.05), frequency=F, amplitude=2e-9,
+                         distances=[100e-9])
