@@ -69,18 +69,27 @@ def _load(path: str | None) -> Scenario:
     return load_scenario(path)
 
 
-def _with_accuracy(scenario: Scenario, text: str) -> Scenario:
-    """``scenario`` with ``numerics.accuracy`` from a command-line length (``"0.05 nm"``)."""
-    import dataclasses as dc
-
+def _length_arg(text: str, option: str, *, positive: bool = True) -> float:
+    """A command-line length (``"0.05 nm"``; a bare number is SI, metres, as in scenario
+    files); with ``positive`` it must be finite and > 0 (the error names ``option``)."""
     from .scenario.units import to_si
 
     value: Any = text
     try:
-        value = float(text)  # a bare number is SI (metres), as in scenario files
+        value = float(text)
     except ValueError:
         pass
-    accuracy = to_si(value, "length", "numerics.accuracy")
+    v = to_si(value, "length", option)
+    if positive and not (v > 0 and v < float("inf")):
+        raise CommandError(f"{option} = {text!r} is invalid: must be a length > 0")
+    return v
+
+
+def _with_accuracy(scenario: Scenario, text: str) -> Scenario:
+    """``scenario`` with ``numerics.accuracy`` from a command-line length (``"0.05 nm"``)."""
+    import dataclasses as dc
+
+    accuracy = _length_arg(text, "numerics.accuracy", positive=False)  # range: Numerics
     return dc.replace(scenario, numerics=dc.replace(scenario.numerics, accuracy=accuracy))
 
 
@@ -538,7 +547,6 @@ def cmd_indent(args: argparse.Namespace) -> int:
     the calibrated a/delta range give a ``drainage: warning:`` line (exit status 0: the fit is
     made, its corrections extrapolated). ``--output DIR`` writes ``DIR/indent.json`` (SI) and
     ``DIR/indent.png``."""
-    from .scenario.units import to_si
     from .science.indentation import (
         IndentationFitError,
         plot_indentation,
@@ -546,19 +554,8 @@ def cmd_indent(args: argparse.Namespace) -> int:
         write_indentation_json,
     )
 
-    def length(text: str, option: str) -> float:
-        value: Any = text
-        try:
-            value = float(text)  # a bare number is SI (metres), as in scenario files
-        except ValueError:
-            pass
-        v = to_si(value, "length", option)
-        if not (v > 0 and v < float("inf")):
-            raise CommandError(f"{option} = {text!r} is invalid: must be a length > 0")
-        return v
-
-    radius = length(args.radius, "--radius")
-    thickness = length(args.thickness, "--thickness")
+    radius = _length_arg(args.radius, "--radius")
+    thickness = _length_arg(args.thickness, "--thickness")
     out = OutputDir(args.output)
     out.check()
     if out.root is not None and args.plot:
@@ -606,15 +603,13 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     try:
         freqs = [to_si(f.strip(), "Hz", "--frequency")
                  for f in args.frequency.split(",") if f.strip()]
-        amplitude = to_si(args.amplitude, "length", "--amplitude")
+        amplitude = _length_arg(args.amplitude, "--amplitude")
         distances = parse_distances(args.distances)
     except ParameterError as exc:
         raise CommandError(str(exc)) from None
     for f in freqs:
         if not (f > 0 and math.isfinite(f)):
             raise CommandError(f"--frequency = {f!r} Hz is invalid: must be > 0")
-    if not (amplitude > 0 and math.isfinite(amplitude)):
-        raise CommandError(f"--amplitude = {args.amplitude!r} is invalid: must be a length > 0")
     out = OutputDir(args.output)
     out.check()
     if out.root is not None and args.plot:
