@@ -77,14 +77,16 @@ def honesty(meas, est):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--accuracies", default="0.1,0.02", help="nm, comma-separated")
-    ap.add_argument("--scenes", default=None, help="comma-separated names (default: all six)")
+    ap.add_argument("--scenes", default=None,
+                    help="comma-separated names (default: all six; 'none': only --picard/--cli)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--picard", action="store_true")
     ap.add_argument("--cli", action="store_true")
     args = ap.parse_args(argv)
     accs = [float(a) * 1e-9 for a in args.accuracies.split(",")]
     table = scenes()
-    names = args.scenes.split(",") if args.scenes else list(table)
+    names = (list(table) if not args.scenes else
+             [] if args.scenes == "none" else args.scenes.split(","))
     print(f"# python {sys.version.split()[0]}, numpy {np.__version__}, "
           f"load average {os.getloadavg()[0]:.2f}")
     print("scene            acc[nm] nodes  rtol     warm[s] cold[s] | profile est/meas [nm]"

@@ -1,7 +1,12 @@
 """Stability map of the stepping solver across the physical envelope (issue 6).
 
 Run:  python benchmarks/stability_map.py [--nodes 200] [--rtol 1e-6] [--out docs/stability_map.png]
-      [--quick]
+      [--quick] [--accuracy 0.1]
+
+``--accuracy A`` (nm at the Fig. 4b gap h0 = 1974 nm): accuracy-driven numerics instead of a
+fixed grid (issue 12): every case runs with ``numerics.accuracy = A h0 / 1974 nm`` and a contact
+zone of 500 nm h0 / 1974 nm (both scaled with h0, as atol is), on the grid and rtol the plan's
+pilot pair chooses.
 
 Sweeps (each run: the stepping solver through ``tests/stress/envelope.py::run_case``, which
 checks finite outputs, ``min h + h_s > 0`` before a reported contact, fluid volume, bounded
@@ -145,7 +150,9 @@ def summarise(results: dict[str, list[Outcome]]) -> str:
 
 def _row(name: str, outs: list[Outcome], c: Counter) -> str:
     ran = [o for o in outs if o.status != "refused"]
-    vol = [o.volume_error / o.case.rtol for o in ran if math.isfinite(o.volume_error)]
+    # per unit of the rtol the run used (the plan's, for accuracy-driven numerics)
+    vol = [o.volume_error / (o.rtol if math.isfinite(o.rtol) else o.case.rtol) for o in ran
+           if math.isfinite(o.volume_error)]
     clear_err = c["solver_error"] + c["step_limit"] + c["wall_limit"]
     return (f"| {name} | {len(outs)} | {c['ok']} | {c['contact']} | {c['refused']} | "
             f"{clear_err} | {c['violation']} | {_quantiles([o.wall for o in ran])} | "
@@ -247,8 +254,12 @@ def main(argv=None) -> int:
     parser.add_argument("--wall-limit", type=float, default=60.0)
     parser.add_argument("--out", default=str(ROOT / "docs" / "stability_map.png"))
     parser.add_argument("--quick", action="store_true", help="a few points per axis")
+    parser.add_argument("--accuracy", type=float, default=None,
+                        help="nm at h0 = 1974 nm: accuracy-driven numerics (scaled with h0)")
     args = parser.parse_args(argv)
     base = Case(nodes=args.nodes, rtol=args.rtol)
+    if args.accuracy is not None:
+        base = replace(base, accuracy_hat=args.accuracy * 1e-9 / FIG4B["h0"])
     specs = sweeps(base, args.quick)
     results: dict[str, list[Outcome]] = {}
     t0 = time.perf_counter()
@@ -260,8 +271,14 @@ def main(argv=None) -> int:
         print(f"# {name}: {len(outs)} runs, {time.perf_counter() - t0:.0f} s so far",
               flush=True)
     print()
-    print(f"Stability map: {sum(len(v) for v in results.values())} runs, "
-          f"{args.nodes} radial nodes, rtol {args.rtol:g}, atol = 0.5 rtol h0, "
+    if args.accuracy is None:
+        numerics = f"{args.nodes} radial nodes, rtol {args.rtol:g}, atol = 0.5 rtol h0"
+    else:
+        outs = [o for v in results.values() for o in v if o.nodes]
+        numerics = (f"accuracy {args.accuracy:g} nm x h0/1974 nm (planned: "
+                    f"{min(o.nodes for o in outs)}-{max(o.nodes for o in outs)} nodes, rtol "
+                    f"{min(o.rtol for o in outs):.2g}-{max(o.rtol for o in outs):.2g})")
+    print(f"Stability map: {sum(len(v) for v in results.values())} runs, {numerics}, "
           f"total {time.perf_counter() - t0:.0f} s\n")
     print(summarise(results))
     print()

@@ -43,6 +43,13 @@ from .scenario.errors import DrainageWarning, ParameterError, RunWarning, plain_
 from .scenario.parameters import Scenario
 from .scenario.units import format_quantity
 
+#: How ``drainage run`` names an estimate that is not a Richardson pair.
+_ESTIMATE_METHODS = {
+    "exact_rigid_ode": "rigid wall: the exact scalar ODE",
+    "rigid_first_order": "rigid-wall ODE: the coating's deformation is below the accuracy "
+                         "(first-order bound)",
+}
+
 PROG = "drainage"
 EXIT_OK = 0
 EXIT_SOLVER_FAILED = 1
@@ -235,8 +242,19 @@ def _fmt_rebound(rb: Any) -> str:
     return ", ".join(parts)
 
 
+def _groups(s: Scenario):
+    """The scenario's dimensionless groups at its motor's speed (a recorded trajectory's
+    fastest segment: the file is read here, not by Scenario)."""
+    if s.protocol.trajectory is not None:
+        from .scenario.motor_program import motor_program_for
+
+        speed = max(abs(float(v)) for v in motor_program_for(s.protocol).velocities)
+        return s.dimensionless(speed=speed)
+    return s.dimensionless()
+
+
 def _describe_scenario(s: Scenario) -> str:
-    d = s.dimensionless()
+    d = _groups(s)
     parts = [f"{s.coating.model} coating"]
     for label, value in (("T", d.T), ("kappa", d.kappa), ("beta", d.beta),
                          ("hs/h0", d.hs_hat)):
@@ -306,7 +324,8 @@ def format_summary(result: Any) -> str:
     if est is not None:
         verdict = "met" if est.met else "NOT met"
         numerics = (f"{stats['radial_nodes']} nodes, rtol {stats['rtol']:.2g}"
-                    if "radial_nodes" in stats and "rtol" in stats else est.method)
+                    if "radial_nodes" in stats and "rtol" in stats
+                    else _ESTIMATE_METHODS.get(est.method, est.method))
         rows.append(("accuracy", f"{format_quantity(est.accuracy, 'nm', digits=2)} asked, "
                                  f"{verdict}: profile error <= "
                                  f"{format_quantity(est.profile, 'nm', digits=2)} in the "
@@ -314,10 +333,12 @@ def format_summary(result: Any) -> str:
     if "wall_time" in stats:
         rows.append(("wall time", f"{stats['wall_time']:.3g} s"))
     solver = []
+    if stats.get("method") == "rigid_scalar":  # no time steps of the PDE solver
+        solver.append(f"scalar ODE of the rigid wall, {stats.get('nfev', 0)} evaluations")
     for key, label in (("steps", "steps"), ("rejected_steps", "rejected"),
                        ("newton_iterations", "Newton iterations"),
                        ("lu_decompositions", "LU decompositions")):
-        if key in stats:
+        if key in stats and stats.get("method") != "rigid_scalar":
             solver.append(f"{stats[key]} {label}")
     if "error_estimate" in stats:
         solver.append(f"largest local error {float(stats['error_estimate']):.2g} of the tolerance")
@@ -378,7 +399,7 @@ def cmd_show(args: argparse.Namespace) -> int:
     from .scenario.toml_io import scenario_to_toml
 
     scenario = _load(args.scenario)
-    d = scenario.dimensionless()
+    d = _groups(scenario)
     print(scenario_to_toml(scenario), end="")
     print(f"# r_max = {scenario.outer_radius!r} m")
     for key, value in d.as_dict().items():

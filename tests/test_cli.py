@@ -492,3 +492,25 @@ def test_default_run_keeps_its_profile_and_names_the_wimple_radii(capsys):
     assert err == ""
     assert "  shape               wimple" in out
     assert "r_d1 = " in out and " (outer), r_d2 = " in out and " (inner)" in out
+
+
+def test_show_groups_use_the_motor_programs_speed(tmp_path, capsys):
+    """kappa and beta follow the program's speed (segments, a recorded trajectory), not the
+    unused default drive_velocity (62 nm/s): the same groups as the shorthand at 1 um/s."""
+    (tmp_path / "motor.csv").write_text("time [s],position [nm]\n0,0\n1,1000\n2,1500\n")
+    files = {
+        "short": '[protocol]\ndrive_velocity = "1 um/s"\nend_time = "2 s"\n',
+        "segments": '[protocol]\nsegments = [{velocity = "1 um/s", duration = "1 s"}, '
+                    '{velocity = "0.5 um/s", duration = "1 s"}]\nend_time = "2 s"\n',
+        "trajectory": '[protocol]\ntrajectory = "motor.csv"\nend_time = "2 s"\n',
+    }
+    groups = {}
+    for name, text in files.items():
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        assert cli.main(["show", str(path)]) == 0
+        out = capsys.readouterr().out
+        groups[name] = [line for line in out.splitlines()
+                        if line.startswith(("# kappa", "# beta", "# time_scale"))]
+        assert len(groups[name]) == 3
+    assert groups["segments"] == groups["short"] == groups["trajectory"]

@@ -880,6 +880,7 @@ def _drainage_bounds() -> dict[str, tuple[float | None, float | None, str]]:
         "surface_forces.relative_permittivity": positive,
         "surface_forces.surface_potentials": (-MAX_SURFACE_POTENTIAL, MAX_SURFACE_POTENTIAL, ""),
         "numerics.accuracy": (MIN_ACCURACY, MAX_ACCURACY, ""),
+        "numerics.contact_zone_depth": positive,
         "numerics.rtol": (0.0, 0.1, ""),
         "numerics.atol": positive,
         "numerics.radial_nodes": (0, MAX_RADIAL_NODES, ""),

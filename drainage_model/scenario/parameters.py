@@ -49,6 +49,7 @@ __all__ = [
     "ON_CONTACT_CHOICES",
     "SLIP_WALLS_CHOICES",
     "DEFAULT_ACCURACY",
+    "DEFAULT_CONTACT_ZONE_DEPTH",
     "MAX_ACCURACY",
     "MIN_ACCURACY",
     "MAX_RADIAL_NODES",
@@ -97,6 +98,9 @@ MIN_RADIAL_NODES = 20
 #: Default target error of h(r, t) in the contact zone (m): well below what interferometry
 #: resolves (~1 nm), and at least as accurate as the fixed 200-node grid it replaced.
 DEFAULT_ACCURACY = 1e-10
+#: The contact zone where ``numerics.accuracy`` is measured: h <= min h + this depth (m);
+#: the region an interferometer images and the paper's profiles show.
+DEFAULT_CONTACT_ZONE_DEPTH = 500e-9
 #: Accuracy bounds (m): below 1e-13 m the gap's own rounding (h is a sum of terms ~h0) and the
 #: pressure solve limit what can be attained; above 1 um nothing of the film is resolved.
 MIN_ACCURACY, MAX_ACCURACY = 1e-13, 1e-6
@@ -1169,9 +1173,10 @@ class Numerics:
     """Solver controls.
 
     ``accuracy`` (m): the target for the largest error of the film thickness h(r, t) over the
-    contact zone (h <= min h + 500 nm) at every output and profile time, space and time
-    discretisation together; the solver chooses the grid and the time tolerance that meet it
-    and reports its estimate (``Result.error_estimate``). ``radial_nodes`` (between
+    contact zone (h <= min h + ``contact_zone_depth``, 500 nm by default) at every output and
+    profile time, space and time discretisation together; the solver chooses the grid and the
+    time tolerance that meet it and reports its estimate (``Result.error_estimate``).
+    ``radial_nodes`` (between
     :data:`MIN_RADIAL_NODES` and :data:`MAX_RADIAL_NODES`; dense N x N matrices) and ``rtol``
     (local error tolerance of the adaptive time stepper) override that choice when given
     (``None``: chosen from ``accuracy``); ``atol`` (m) is the stepper's absolute tolerance on
@@ -1184,6 +1189,12 @@ class Numerics:
         default=DEFAULT_ACCURACY,
         metadata=_meta("length", "quantity", "target error of h(r, t) in the contact zone",
                        **_band(1e-13, 1e-6, "0.1 pm to 1 µm", "nm")),
+    )
+    contact_zone_depth: float = field(
+        default=DEFAULT_CONTACT_ZONE_DEPTH,
+        metadata=_meta("length", "quantity",
+                       "depth of the contact zone where the accuracy holds (h <= min h + depth)",
+                       **_band(1e-9, 1e-4, "1 nm to 100 µm", "nm")),
     )
     rtol: float | None = field(
         default=None,
@@ -1214,6 +1225,8 @@ class Numerics:
     def __post_init__(self) -> None:
         _set(self, "accuracy", _number("numerics.accuracy", self.accuracy, "m",
                                        lo=MIN_ACCURACY, hi=MAX_ACCURACY, hi_incl=True))
+        _set(self, "contact_zone_depth", _positive("numerics.contact_zone_depth",
+                                                   self.contact_zone_depth, "m"))
         _set(self, "rtol", _number("numerics.rtol", self.rtol, lo=1e-12, hi=1e-1, hi_incl=True,
                                    optional=True))
         _set(self, "atol", _positive("numerics.atol", self.atol, "m"))
@@ -1245,7 +1258,7 @@ class DimensionlessGroups:
     (E* h0^{5/2})`` (``None`` for rigid), ``beta = k h0^2 / (6 pi eta R^2 |V|)`` (``None`` for
     ``k = inf``, no spring or ``V = 0``), ``hs_hat = h_s / h0``. Scales: ``length_scale =
     sqrt(R h0)`` (radial), ``time_scale = h0 / |V|`` (``None`` for ``V = 0``), ``pressure_scale
-    = eta R |V| / h0^2``.
+    = eta R |V| / h0^2``. With a motor program ``|V|`` is its fastest segment's speed.
     """
 
     T: float | None
@@ -1351,13 +1364,22 @@ class Scenario:
         """``r_max`` in metres (``numerics.outer_radius`` or ``0.1 R``)."""
         return self.numerics.outer_radius_for(self.geometry)
 
-    def dimensionless(self) -> DimensionlessGroups:
-        """T, kappa, beta and hs_hat of this scenario (see :class:`DimensionlessGroups`)."""
+    def dimensionless(self, speed: float | None = None) -> DimensionlessGroups:
+        """T, kappa, beta and hs_hat of this scenario (see :class:`DimensionlessGroups`), at
+        the speed ``|V|`` of ``protocol.drive_velocity`` or of the fastest of
+        ``protocol.segments``; ``speed`` (m/s) gives it instead (a recorded trajectory's: the
+        file is not read here, see
+        :attr:`drainage_model.scenario.motor_program.MotorProgram.velocities`)."""
         R = self.geometry.sphere_radius
         h0 = self.apparatus.initial_gap
         eta = self.fluid.viscosity
         k = self.apparatus.spring_constant
-        speed = abs(self.protocol.drive_velocity)
+        if speed is None:
+            speed = abs(self.protocol.drive_velocity)
+            if self.protocol.segments:  # a program: its fastest segment
+                speed = max(abs(float(v)) for v in
+                            segment_breakpoints(self.protocol.segments)[2])
+        speed = abs(float(speed))
         if self.apparatus.free_sphere and self.apparatus.initial_velocity:
             speed = abs(self.apparatus.initial_velocity)  # a free sphere's own speed scale
         c = self.coating

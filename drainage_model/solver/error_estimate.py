@@ -18,8 +18,8 @@ Engineering*, 1998, ch. 5). Where the gap tolerance is held by ``atol`` instead 
 the time error does not scale; ``ATOL_FLOOR_FACTOR * atol`` is added for it (measured floor:
 0.2 atol).
 
-The contact zone is where ``h <= min h + 500 nm`` at that time (``ZONE_DEPTH``): the region an
-interferometer images and the paper's profiles show.
+The contact zone is where ``h <= min h + numerics.contact_zone_depth`` at that time (500 nm
+by default, ``ZONE_DEPTH``): the region an interferometer images and the paper's profiles show.
 """
 
 from __future__ import annotations
@@ -28,13 +28,14 @@ import math
 
 import numpy as np
 
+from ..scenario.parameters import DEFAULT_CONTACT_ZONE_DEPTH
 from .result import ErrorEstimate, Result
 
 __all__ = ["ATOL_FLOOR_FACTOR", "COMPANION_RTOL_FACTOR", "RICHARDSON_DIVISOR", "ZONE_DEPTH",
            "nodes_for", "richardson_estimate"]
 
-#: The contact zone: h <= min h + ZONE_DEPTH (m).
-ZONE_DEPTH = 500e-9
+#: The default contact zone: h <= min h + ZONE_DEPTH (m).
+ZONE_DEPTH = DEFAULT_CONTACT_ZONE_DEPTH
 #: The companion's time tolerance over the fine run's: the same factor 4 = 2^2 as the
 #: squared node spacing, so that one divisor serves space and time.
 COMPANION_RTOL_FACTOR = 4.0
@@ -55,12 +56,14 @@ def _shared_nodes(r_fine: np.ndarray, r_coarse: np.ndarray) -> np.ndarray:
 
 def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
                         r_coarse: np.ndarray, atol: float, accuracy: float,
-                        rtol: float = 0.0, companion_rtol: float = 0.0) -> ErrorEstimate:
+                        rtol: float = 0.0, companion_rtol: float = 0.0,
+                        zone_depth: float = ZONE_DEPTH) -> ErrorEstimate:
     """Estimated largest errors of the fine run, from the companion run on a nested grid at
     ``COMPANION_RTOL_FACTOR`` times its tolerance.
 
     Both results must carry their nodal gaps (``run_protocol(..., keep_gaps=True)``); the
-    comparison uses the times both runs reached (a contact ends a run early).
+    comparison uses the times both runs reached (a contact ends a run early). The contact
+    zone is ``h <= min h + zone_depth`` at each time.
     """
     idx = _shared_nodes(r_fine, r_coarse)
     tf, tc = fine.extra["gap_times"], coarse.extra["gap_times"]
@@ -72,7 +75,7 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
     Hf = fine.extra["gaps"][i_f]  # (times, N+1)
     on_shared = Hf[:, idx]
     err = np.abs(on_shared - coarse.extra["gaps"][i_c]) / RICHARDSON_DIVISOR + floor
-    zone = on_shared <= Hf.min(axis=1, keepdims=True) + ZONE_DEPTH
+    zone = on_shared <= Hf.min(axis=1, keepdims=True) + zone_depth
     profile = float(np.max(np.where(zone, err, 0.0)))
 
     # scalar series at the output times both runs have

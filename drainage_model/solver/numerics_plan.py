@@ -32,7 +32,6 @@ import numpy as np
 from ..physics.radial_grid import RadialGrid, stretched_grid, zone_grid
 from .error_estimate import (
     COMPANION_RTOL_FACTOR,
-    ZONE_DEPTH,
     nodes_for,
     richardson_estimate,
 )
@@ -83,6 +82,9 @@ class NumericsPlan:
     #: the error the pilot pair predicts for the run (m), None for explicit grids
     predicted_error: float | None = None
     pilot_wall_time: float = 0.0
+    #: largest |central deformation| of the finer pilot run (m; None without a pilot): the
+    #: screen of the effectively-rigid shortcut (:mod:`.simulation`)
+    pilot_deformation: float | None = None
 
 
 #: Nodes of :func:`default_grid` when ``numerics.radial_nodes`` is automatic (profiles of the
@@ -115,11 +117,12 @@ def companion_grid(grid: RadialGrid) -> RadialGrid:
 def rtol_for(scenario) -> float:
     """The time tolerance of an explicit grid: explicit ``numerics.rtol``, or the one whose
     time error (``TIME_ERROR_PER_RTOL`` rtol times the thickest film of the contact zone,
-    ``h0 + h_s + 500 nm``) is ``TIME_SHARE`` of the accuracy."""
+    ``h0 + h_s + numerics.contact_zone_depth``) is ``TIME_SHARE`` of the accuracy."""
     nm = scenario.numerics
     if nm.rtol is not None:
         return nm.rtol
-    thickest = scenario.apparatus.initial_gap + scenario.fluid.shifted_plane + ZONE_DEPTH
+    thickest = (scenario.apparatus.initial_gap + scenario.fluid.shifted_plane
+                + nm.contact_zone_depth)
     rtol = TIME_SHARE * nm.accuracy / (TIME_ERROR_PER_RTOL * thickest)
     return float(min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, rtol)))
 
@@ -131,12 +134,12 @@ def _pilot_scenario(scenario):
                                                     output_interval=interval))
 
 
-def _zone_radius(result, r: np.ndarray) -> float:
-    """Largest radius of the contact zone (h <= min h + ZONE_DEPTH) over the run's times."""
+def _zone_radius(result, r: np.ndarray, depth: float) -> float:
+    """Largest radius of the contact zone (h <= min h + depth) over the run's times."""
     gaps = result.extra["gaps"]
     if gaps.size == 0:
         return 0.0
-    zone = gaps <= gaps.min(axis=1, keepdims=True) + ZONE_DEPTH
+    zone = gaps <= gaps.min(axis=1, keepdims=True) + depth
     return float(np.max(np.where(zone, r[None, :], 0.0)))
 
 
@@ -184,11 +187,13 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
     r_max = scenario.outer_radius
     R = scenario.geometry.sphere_radius
     # first guess of the zone: the undeformed paraboloid's, widened by the flattening
-    zone0 = min(1.4 * math.sqrt(2.0 * R * ZONE_DEPTH), ZONE_FRACTION * r_max)
+    depth = nm.contact_zone_depth
+    zone0 = min(1.4 * math.sqrt(2.0 * R * depth), ZONE_FRACTION * r_max)
     wall0 = _time.perf_counter()
     pilot = _pilot_scenario(scenario)
     zone, error = zone0, None
     pilot_rtol = PILOT_RTOL if nm.rtol is None else max(nm.rtol, PILOT_RTOL)
+    pilot_deformation = None
     try:
         pair = ((PILOT_PANELS, pilot_rtol),
                 (PILOT_PANELS // 2, COMPANION_RTOL_FACTOR * pilot_rtol))
@@ -199,12 +204,14 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
             runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True))
             grids.append(g)
         est = richardson_estimate(runs[0], runs[1], r_fine=grids[0].r, r_coarse=grids[1].r,
-                                  atol=0.0, accuracy=nm.accuracy)
+                                  atol=0.0, accuracy=nm.accuracy, zone_depth=depth)
         error = est.profile
-        zone = max(_zone_radius(runs[0], grids[0].r), 0.5 * zone0)
+        zone = max(_zone_radius(runs[0], grids[0].r, depth), 0.5 * zone0)
+        deformation = runs[0].central_deformation
+        pilot_deformation = float(np.max(np.abs(deformation))) if deformation.size else 0.0
         zone = min(ZONE_MARGIN * zone, ZONE_FRACTION * r_max)
     except Exception:  # noqa: BLE001  a pilot that fails (contact at once, ...) plans blind
-        error = None
+        error, pilot_deformation = None, None
     target = AIM * nm.accuracy
     if error is None:
         panels, rtol, predicted = 200, rtol_for(scenario), None
@@ -221,7 +228,8 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
     return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
                         companion_rtol=min(0.1, COMPANION_RTOL_FACTOR * rtol),
                         origin="accuracy", zone_radius=zone, predicted_error=predicted,
-                        pilot_wall_time=_time.perf_counter() - wall0)
+                        pilot_wall_time=_time.perf_counter() - wall0,
+                        pilot_deformation=pilot_deformation)
 
 
 def refined_plan(plan: NumericsPlan, rtol_explicit: bool = False) -> NumericsPlan:

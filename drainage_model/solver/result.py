@@ -67,11 +67,14 @@ class ErrorEstimate:
     """A run's own error estimate (SI; see :mod:`drainage_model.solver.error_estimate`), space
     and time discretisation together: the largest estimated errors of ``central_gap``,
     ``minimum_gap`` (over every output time) and of the ``profile`` h(r, t) at the grid nodes
-    of the contact zone (h <= min h + 500 nm) at every output and profile time (m); of the
+    of the contact zone (h <= min h + ``numerics.contact_zone_depth``, 500 nm by default) at
+    every output and profile time (m); of the
     ``force``, relative to the largest |force| of the run; the ``accuracy`` asked for (m) and
     whether it was ``met`` (``profile <= accuracy``); the ``method`` (``"richardson"``: a
     companion run on every second node at ``companion_rtol``; ``"exact_rigid_ode"``: the rigid
-    shortcut), the companion's node count and the two time tolerances."""
+    shortcut; ``"rigid_first_order"``: the rigid wall's ODE for a coating too stiff to matter
+    at the accuracy, the estimate its first-order bound on the neglected deformation), the
+    companion's node count and the two time tolerances."""
 
     central_gap: float
     minimum_gap: float

@@ -74,6 +74,9 @@ C_HS_RATE = 1305.0 * math.sqrt(2.0) * math.pi**2 / 2048.0  # 8.893963
 C_HS_ACCEL = 27.0 * math.sqrt(2.0) * math.pi**3 / 16.0  # 73.99603
 U0_HS = 3.0 * math.pi / math.sqrt(2.0)  # 6.6643
 _ODE_RTOL = 1e-12
+#: Tolerance of the first-order sensitivity ODE: the terms are estimates used with SAFETY = 2,
+#: so 1e-7 of them is plenty (was 1e-9: 2.5x the cost for digits no decision uses).
+_SENSITIVITY_RTOL = 1e-7
 
 _T64, _W64 = _leg.leggauss(64)
 
@@ -142,6 +145,8 @@ def fv_film_factor(D, grid, *, R: float, mobility: Mobility) -> np.ndarray:
 # ------------------------------------------------------------------ the scalar model
 class _Model:
     def __init__(self, scenario):
+        from ..scenario.motor_program import motor_program_for
+
         g, ap, fl, pr = scenario.geometry, scenario.apparatus, scenario.fluid, scenario.protocol
         self.R = g.sphere_radius
         self.r_max = scenario.outer_radius
@@ -152,12 +157,20 @@ class _Model:
         self.h0 = ap.initial_gap
         self.V = pr.drive_velocity
         self.t_stop = pr.motor_stop_time
+        self.end_time = pr.end_time
+        # a motor program (segments, a trajectory, an oscillation): X(t) and dX/dt from it,
+        # the ODE restarted at its breakpoints; the shorthand keeps its closed forms
+        self.program = None
+        if pr.program_kind != "constant" or pr.oscillation is not None:
+            self.program = motor_program_for(pr)
         self.drag = 6.0 * math.pi * self.eta * self.R**2
         self.atol_gap = scenario.numerics.atol
         self.contact_gap = 0.0 if self.hs > 0 else self.atol_gap
         self.on_contact = scenario.numerics.on_contact
 
     def xm(self, t):
+        if self.program is not None:
+            return self.program.position(t)
         if isinstance(t, float):
             return self.V * (t if self.t_stop is None else min(t, self.t_stop))
         t = np.asarray(t, dtype=float)
@@ -166,7 +179,26 @@ class _Model:
         return self.V * np.minimum(t, self.t_stop)
 
     def v_eff(self, t: float) -> float:
+        if self.program is not None:
+            return float(self.program.velocity(t))
         return 0.0 if (self.t_stop is not None and t >= self.t_stop) else self.V
+
+    def pieces(self, t_end: float) -> list[float]:
+        """``[0, breakpoints..., t_end]``: the ODE restarts where the motor velocity jumps."""
+        if self.program is not None:
+            return [0.0, *self.program.breakpoints(t_end).tolist(), t_end]
+        if self.t_stop is not None and 0.0 < self.t_stop < t_end:
+            return [0.0, self.t_stop, t_end]
+        return [0.0, t_end]
+
+    def travel(self, t_end: float) -> float:
+        """Largest motor excursion ``|X|`` over ``[0, t_end]`` (m)."""
+        if self.program is None:
+            return abs(self.V) * t_end
+        t = np.array(self.pieces(t_end))
+        x = float(np.max(np.abs(self.program.program_position(t))))
+        osc = self.program.oscillation
+        return x + (osc.amplitude if osc is not None else 0.0)
 
     def g(self, D):
         if self.mob.slip_length == 0.0 and isinstance(D, float):
@@ -201,9 +233,7 @@ def _integrate(model: _Model, t_eval: np.ndarray, t_end: float, drag_factor=None
     """D(t) at ``t_eval`` for ``a(D) factor (-Ddot) + offset = F_spring``; contact event.
 
     ``drag_factor(t, D)`` and ``force_offset(t, D)`` perturb the rigid law (None: rigid)."""
-    pieces = [0.0, t_end]
-    if model.t_stop is not None and 0.0 < model.t_stop < t_end:
-        pieces = [0.0, model.t_stop, t_end]
+    pieces = model.pieces(t_end)
     nfev = 0
 
     def rhs(t, y):
@@ -247,15 +277,46 @@ def _integrate(model: _Model, t_eval: np.ndarray, t_end: float, drag_factor=None
     return np.array(ts), np.array(Ds), t_contact, nfev
 
 
+def _program_contact(model: _Model, t_end: float) -> float | None:
+    """First time the prescribed ``D = h0 - X(t)`` of a motor program reaches the contact gap
+    (linear pieces exactly; with an oscillation, 32 samples per period then a root solve)."""
+    from scipy.optimize import brentq
+
+    prog = model.program
+    osc = prog.oscillation
+    pieces = model.pieces(t_end)
+
+    def gap(t: float) -> float:
+        return model.h0 - float(prog.position(t)) - model.contact_gap
+
+    for t0, t1 in zip(pieces[:-1], pieces[1:], strict=True):
+        n = 2 if osc is None else max(2, int(math.ceil(32 * (t1 - t0) * osc.frequency)) + 1)
+        ts = np.linspace(t0, t1, n)
+        gs = np.array([gap(t) for t in ts])
+        hit = np.nonzero(gs <= 0.0)[0]
+        if not hit.size:
+            continue
+        i = int(hit[0])
+        if i == 0:
+            return float(ts[0])
+        if osc is None:  # linear piece: the exact crossing
+            return float(ts[i - 1] + (ts[i] - ts[i - 1]) * gs[i - 1] / (gs[i - 1] - gs[i]))
+        return float(brentq(gap, ts[i - 1], ts[i], xtol=1e-15 * max(t1, 1.0), rtol=1e-15))
+    return None
+
+
 def _prescribed(model: _Model, t_eval: np.ndarray, t_end: float):
     """k = inf: D = h0 - X_m(t); contact when D reaches the contact gap."""
     D = model.h0 - model.xm(t_eval)
     t_contact = None
-    below = np.nonzero(D <= model.contact_gap)[0]
-    if below.size and model.V > 0:
-        t_c = (model.h0 - model.contact_gap) / model.V
-        if model.t_stop is None or t_c <= model.t_stop:
-            t_contact = t_c
+    if model.program is not None:
+        t_contact = _program_contact(model, t_end)
+    else:
+        below = np.nonzero(D <= model.contact_gap)[0]
+        if below.size and model.V > 0:
+            t_c = (model.h0 - model.contact_gap) / model.V
+            if model.t_stop is None or t_c <= model.t_stop:
+                t_contact = t_c
     if t_contact is not None and model.on_contact == "stop":
         keep = t_eval < t_contact
         t_eval = np.append(t_eval[keep], t_contact)
@@ -350,9 +411,7 @@ def _sensitivities(model: _Model, t_eval: np.ndarray, t_end: float, e_g, soft: b
     ``Ddot = f(t, D) = -F/a(D)``; a relative drag change ``e`` adds ``-f e`` and a force
     offset ``c`` adds ``c/a`` to ``d(dD)/dt = (df/dD) dD + ...``, ``df/dD = -k/a - f (ln g)'``.
     """
-    pieces = [0.0, t_end]
-    if model.t_stop is not None and 0.0 < model.t_stop < t_end:
-        pieces = [0.0, model.t_stop, t_end]
+    pieces = model.pieces(t_end)
 
     def rhs(t, y):
         D = float(y[0])
@@ -384,7 +443,7 @@ def _sensitivities(model: _Model, t_eval: np.ndarray, t_end: float, e_g, soft: b
         lo = (t_eval >= t0) if i == 0 else (t_eval > t0)
         sel = t_eval[lo & (t_eval <= t1)]
         ev = np.union1d(sel, [t1])
-        sol = solve_ivp(rhs, (t0, t1), y0, method="LSODA", t_eval=ev, rtol=1e-9,
+        sol = solve_ivp(rhs, (t0, t1), y0, method="LSODA", t_eval=ev, rtol=_SENSITIVITY_RTOL,
                         atol=atol, events=contact)
         if sol.status < 0:
             raise RuntimeError(f"rigid shortcut sensitivity ODE failed: {sol.message}")
@@ -419,7 +478,7 @@ def rigid_shortcut_error_terms(scenario, grid=None, n_table: int = 96) -> dict:
     soft = math.isfinite(e_star)
     grid = default_grid(scenario) if grid is None else grid
     # e_g tabulated in ln H over every film the run can reach (no trajectory needed first)
-    h_far = m.h0 + abs(m.V) * pr.end_time + m.hs
+    h_far = m.h0 + m.travel(pr.end_time) + m.hs
     Htab = np.geomspace(0.98 * max(m.hs + m.contact_gap, 1e-6 * m.h0), 1.02 * h_far, n_table)
     e_tab = fv_film_factor(Htab - m.hs, grid, R=m.R, mobility=m.mob) / m.g(Htab - m.hs) - 1.0
     lnH = np.log(Htab)

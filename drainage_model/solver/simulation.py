@@ -17,8 +17,10 @@ import dataclasses as dc
 import time as _time
 from collections.abc import Callable
 
+import numpy as np
+
 from .error_estimate import COMPANION_RTOL_FACTOR, richardson_estimate
-from .numerics_plan import MAX_AUTO_PANELS, refined_plan
+from .numerics_plan import MAX_AUTO_PANELS, plan_numerics, refined_plan
 from .protocol_run import run_protocol
 from .result import ErrorEstimate, Profile, Result, output_times
 from .stepper import DrainageSolver
@@ -27,6 +29,9 @@ __all__ = ["MAX_REFINEMENTS", "Profile", "Result", "output_times", "simulate"]
 
 #: How often an automatic grid is refined when its estimate misses the accuracy.
 MAX_REFINEMENTS = 2
+#: Screen of the effectively-rigid shortcut: the pilot's largest central deformation must be
+#: below this share of the accuracy before the first-order bound (>= 2x it) is computed (~30 ms).
+RIGID_SCREEN = 0.5
 
 
 def simulate(scenario, *, progress: Callable[[float, float], None] | None = None,
@@ -45,9 +50,13 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     ``method="picard"`` the paper's own fixed-step fixed-point scheme
     (drainage_model.solver.picard_scheme; ``method_options`` go to it). A rigid wall with
     automatic numerics (``numerics.radial_nodes`` none) runs as the exact scalar ODE of
-    drainage_model.solver.rigid_shortcut (the continuum limit, no space error);
-    ``shortcuts=True`` asks for it with explicit numerics too, ``shortcuts=False`` never uses
-    it. A caller-supplied ``solver`` is integrated as it is (no estimate). ``keep_gaps=True``
+    drainage_model.solver.rigid_shortcut (the continuum limit, no space error), and so does an
+    elastic coating stiff enough that the first-order bound on the neglected deformation
+    (:func:`~drainage_model.solver.rigid_shortcut.rigid_shortcut_error_terms`, x SAFETY) is
+    below ``numerics.accuracy`` (screened by the pilot run's deformation; the bound is then the
+    error estimate, method ``"rigid_first_order"``); ``shortcuts=True`` asks for the rigid
+    wall's ODE with explicit numerics too, ``shortcuts=False`` never uses either. A
+    caller-supplied ``solver`` is integrated as it is (no estimate). ``keep_gaps=True``
     keeps the nodal gaps of every output and profile time in ``result.extra["gaps"]`` (with
     ``extra["gap_times"]`` and the nodes ``extra["gap_r"]``), for error measurements.
     """
@@ -78,8 +87,14 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         if keep_gaps:
             res.extra["gap_r"] = solver.grid.r.copy()
         return res
-    sol = DrainageSolver(scenario)
-    plan = sol.plan
+    plan = plan_numerics(scenario, DrainageSolver)
+    if shortcuts and not beyond_film:
+        stiff = _effectively_rigid(scenario, plan, track_shape)
+        if stiff is not None:
+            stiff.stats["wall_time"] = _time.perf_counter() - wall0  # pilot and bound included
+            return stiff
+    sol = DrainageSolver(scenario, grid=plan.grid, rtol=plan.rtol)
+    sol.plan = plan
     setup_time = _time.perf_counter() - wall0
     opts = dict(track_shape=track_shape, min_dimple_depth=min_dimple_depth,
                 keep_gaps=error_estimate or keep_gaps)
@@ -144,7 +159,50 @@ def _estimate(scenario, fine: Result, comp: Result, grid, plan, rtol) -> ErrorEs
     nm = scenario.numerics
     return richardson_estimate(fine, comp, r_fine=grid.r, r_coarse=plan.companion.r,
                                atol=nm.atol, accuracy=nm.accuracy, rtol=rtol,
-                               companion_rtol=plan.companion_rtol)
+                               companion_rtol=plan.companion_rtol,
+                               zone_depth=nm.contact_zone_depth)
+
+
+def _effectively_rigid(scenario, plan, track_shape: bool) -> Result | None:
+    """The rigid wall's scalar ODE for an elastic coating whose neglected deformation is below
+    the accuracy, or None. The bound is SAFETY x the first-order small-deformation terms of
+    :func:`~drainage_model.solver.rigid_shortcut.rigid_shortcut_error_terms` (the central
+    deformation u(0) of the rigid pressure, the largest of the profile's, plus the change of
+    D it causes through the drag). Their half-space constants bound a bonded layer, loosely
+    for a thin one (10x at delta = 10 um, E = 1 GPa under Fig. 4b), so both terms are scaled by
+    the layer's own stiffening, measured by the pilot run of the full model: its largest
+    central deformation over the half-space u(0) (<= 1). Measured against 401-node runs of
+    the full model (tests/solver/test_shortcuts.py): the estimate is 3.5-4.3x the error."""
+    import math
+
+    nm = scenario.numerics
+    if scenario.coating.model == "rigid" or plan.pilot_deformation is None \
+            or plan.pilot_deformation > RIGID_SCREEN * nm.accuracy:
+        return None
+    from .rigid_shortcut import SAFETY, rigid_shortcut_error_terms  # scipy.integrate: 0.4 s
+
+    terms = rigid_shortcut_error_terms(scenario)
+    u0 = terms["elastic_deformation"]
+    layer = min(1.0, plan.pilot_deformation / u0) if u0 > 0 else 1.0
+    elastic = SAFETY * layer * terms["elastic"]
+    if not (math.isfinite(elastic) and elastic <= nm.accuracy):
+        return None
+    res = _rigid(scenario, track_shape)
+    ode = res.error_estimate
+    f_max = float(np.max(np.abs(res.hydrodynamic_force))) if res.time.size else 0.0
+    k = scenario.apparatus.spring_constant
+    force = terms["elastic_relative_drag"]
+    if k is not None and math.isfinite(k) and f_max > 0:
+        force = max(force, k * terms["elastic_separation"] / f_max)
+    force *= layer
+    gap = elastic + ode.central_gap
+    res.error_estimate = ErrorEstimate(
+        central_gap=gap, minimum_gap=gap, profile=elastic + ode.profile,
+        force=SAFETY * force + ode.force, accuracy=nm.accuracy,
+        met=elastic + ode.profile <= nm.accuracy, method="rigid_first_order", rtol=ode.rtol)
+    res.stats.update(shortcut="effectively_rigid", pilot_wall_time=plan.pilot_wall_time,
+                     pilot_deformation=plan.pilot_deformation)
+    return res
 
 
 def _rigid(scenario, track_shape: bool) -> Result:

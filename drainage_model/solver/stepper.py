@@ -267,8 +267,20 @@ class DrainageSolver:
             # speed: contact is declared at VDW_CONTACT_GAP (below a molecular diameter)
             self.contact_gap = max(self.contact_gap, VDW_CONTACT_GAP)
         self.newton_tol = max(10 * np.finfo(float).eps / self.rtol, min(0.03, self.rtol**0.5))
-        # motor: X_m(t) = x_seg + V_eff (t - t_seg)
-        self._V = float(scenario.protocol.drive_velocity)
+        # motor: X_m(t) = x_seg + V_eff (t - t_seg); a motor program (segments, a trajectory)
+        # starts at its first segment's velocity and sets the speed scale by its fastest one,
+        # so that a one-segment program is the shorthand step for step (protocol.drive_velocity
+        # is then the unused default)
+        pr = scenario.protocol
+        speed = abs(float(pr.drive_velocity))
+        if getattr(pr, "program_kind", "constant") != "constant":
+            from ..scenario.motor_program import motor_program_for
+
+            program = motor_program_for(pr)
+            self._V = float(program.segment_velocity(0.0))
+            speed = float(np.max(np.abs(program.velocities)))
+        else:
+            self._V = float(pr.drive_velocity)
         self._U0 = float(getattr(ap, "initial_velocity", 0.0) or 0.0)
         osc = getattr(scenario.protocol, "oscillation", None)
         # (amplitude a, angular frequency w, phase): X_m += a sin(w t + phase)
@@ -294,7 +306,7 @@ class DrainageSolver:
         self._jac_current = False
         self._LU = None
         self._c_LU = 0.0
-        V = abs(self._V)
+        V = speed
         if self.free:
             # the sphere's own speed scale: its initial velocity, or the settling speed of
             # the applied force through the Reynolds drag 6 pi eta R^2 U/(h0 + hs)

@@ -352,7 +352,8 @@ def test_flat_names():
                           "profile_times", "segments", "trajectory", "trajectory_interpolation",
                           "oscillation.amplitude", "oscillation.frequency",
                           "oscillation.phase"]),
-            ("numerics", ["accuracy", "rtol", "atol", "radial_nodes", "outer_radius", "on_contact",
+            ("numerics", ["accuracy", "contact_zone_depth", "rtol", "atol", "radial_nodes",
+                          "outer_radius", "on_contact",
                           "max_steps"]),
         ]
         for key in keys

@@ -36,6 +36,27 @@ def test_segments_and_a_recorded_trajectory_reproduce_the_shorthand_bit_for_bit(
     np.testing.assert_array_equal(rep.motor_position, ref.motor_position)
 
 
+def test_a_fast_program_is_the_shorthand_at_its_speed_plan_included():
+    """At a speed other than the default drive_velocity (10 um/s, 160x the 62 nm/s default
+    that a program leaves unused), a one-segment program is the shorthand bit for bit, with
+    the accuracy-driven plan (grid, rtol) and the estimate: the stepper starts at the
+    program's velocity and takes its scales from it (it used to take them from the unused
+    default: 141 instead of 253 nodes, 18 instead of 27 steps). The dimensionless groups use
+    the program's speed too."""
+    fast = dc.replace(Scenario(), protocol=Protocol(drive_velocity=10e-6, end_time=0.15,
+                                                    output_interval=0.005))
+    prog = dc.replace(fast, protocol=Protocol(
+        segments=({"velocity": "10 um/s", "duration": "0.15 s"},), end_time=0.15,
+        output_interval=0.005))
+    ref, got = simulate(fast), simulate(prog)
+    np.testing.assert_array_equal(got.central_gap, ref.central_gap)
+    np.testing.assert_array_equal(got.hydrodynamic_force, ref.hydrodynamic_force)
+    assert got.stats["steps"] == ref.stats["steps"]
+    assert got.stats["radial_nodes"] == ref.stats["radial_nodes"]
+    assert got.error_estimate == ref.error_estimate
+    assert prog.dimensionless() == fast.dimensionless()
+
+
 def test_approach_hold_retract_cycle_closes_with_a_dissipative_loop():
     cyc = dc.replace(BASE, protocol=Protocol(
         segments=({"velocity": "62 nm/s", "duration": "40 s"}, {"hold": "10 s"},

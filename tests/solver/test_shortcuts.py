@@ -188,3 +188,100 @@ def test_stiff_soft_coating_is_within_the_elastic_bound():
     assert diff > 0.1 * bound
     terms = rigid_shortcut_error_terms(s)
     assert terms["elastic"] > 100 * terms["discretization"]
+
+
+# ------------------------------------------------------------------ automatic rigid shortcut
+def _stiff(model, E, thickness, accuracy):
+    return dc.replace(BASE, coating=dc.replace(BASE.coating, model=model, youngs_modulus=E,
+                                               thickness=thickness),
+                      numerics=dc.replace(BASE.numerics, accuracy=accuracy))
+
+
+#: the full model on 401 nodes at rtol 1e-9: its own error ~0.003 nm (401 vs 201 nodes differ by
+#: 0.0096 nm in h(0)), well below the shortcut's errors (0.011-0.13 nm) that it measures
+def _reference(s):
+    return simulate(dc.replace(s, numerics=dc.replace(s.numerics, radial_nodes=401, rtol=1e-9,
+                                                      atol=1e-16)),
+                    shortcuts=False, error_estimate=False)
+
+
+@pytest.mark.parametrize(("model", "E", "thickness", "accuracy"), [
+    ("layered", 7e10, 54e-6, 0.1e-9),    # glass-stiff coating at the default accuracy
+    ("half_space", 7e10, None, 0.2e-9),
+    ("layered", 1e9, 10e-6, 1e-9),       # a thin glassy polymer film at 1 nm
+], ids=["layered_70GPa_0.1nm", "half_space_70GPa_0.2nm", "thin_layer_1GPa_1nm"])
+def test_stiff_coating_takes_the_rigid_shortcut_with_an_honest_estimate(model, E, thickness,
+                                                                         accuracy):
+    """Under an accuracy target a coating whose deformation (first-order bound x SAFETY,
+    scaled by the pilot's measured layer stiffening) is below the target runs as the rigid
+    ODE. Measured: estimate / error 4.3, 6.1, 3.5 (h(0), vs the 401-node full model)."""
+    s = _stiff(model, E, thickness, accuracy)
+    res = simulate(s)
+    est = res.error_estimate
+    assert est.method == "rigid_first_order" and est.met
+    assert res.stats["shortcut"] == "effectively_rigid"
+    ref = _reference(s)
+    t, a, b = common(res, ref, "central_gap")
+    assert t.size > 100
+    measured = float(np.max(np.abs(a - b)))
+    assert measured <= 1.5 * est.central_gap
+    assert est.central_gap <= 10 * measured
+    _, fa, fb = common(res, ref, "hydrodynamic_force")
+    assert float(np.max(np.abs(fa - fb))) / float(np.max(np.abs(fb))) <= 1.5 * est.force
+
+
+def test_rigid_shortcut_is_not_taken_where_its_bound_exceeds_the_accuracy():
+    # the half-space at 70 GPa: bound 0.107 nm, so at 0.1 nm the full model runs
+    res = simulate(_stiff("half_space", 7e10, None, 0.1e-9))
+    assert res.error_estimate.method == "richardson" and "shortcut" not in res.stats
+    # the default soft coating: the pilot's deformation (~100 nm) screens it out at once
+    assert simulate(BASE).error_estimate.method == "richardson"
+    # explicit numerics, or shortcuts=False: never
+    s = _stiff("layered", 7e10, 54e-6, 0.1e-9)
+    assert simulate(s, shortcuts=False).error_estimate.method == "richardson"
+
+
+# ------------------------------------------------------------------ programs in the rigid ODE
+def _rigid_program(tmp_path, protocol_toml):
+    from drainage_model.scenario.toml_io import load_scenario
+
+    path = tmp_path / "s.toml"
+    path.write_text('[coating]\nmodel = "rigid"\n[protocol]\n' + protocol_toml)
+    return load_scenario(path)
+
+
+@pytest.mark.parametrize("protocol", [
+    'end_time = "60 s"\nsegments = [{velocity = "62 nm/s", duration = "20 s"}, '
+    '{hold = "20 s"}, {velocity = "-62 nm/s", duration = "20 s"}]\n',
+    'end_time = "30 s"\noscillation = {amplitude = "20 nm", frequency = "0.5 Hz"}\n',
+    'end_time = "40 s"\ntrajectory = "motor.csv"\n',
+], ids=["segments", "oscillation", "trajectory"])
+def test_rigid_shortcut_follows_the_motor_program(tmp_path, protocol):
+    """The rigid wall's scalar ODE drives the spring with the scenario's motor program (it
+    used to take drive_velocity only: an approach-hold-retract program ran as a plain
+    approach to contact). Against the full rigid model on 401 nodes: the O(dr^2) film-factor
+    difference only (measured <= 2e-11 m)."""
+    (tmp_path / "motor.csv").write_text("time [s],position [nm]\n0,0\n10,800\n25,600\n40,1400\n")
+    s = _rigid_program(tmp_path, protocol)
+    short = simulate(s)
+    assert short.error_estimate.method == "exact_rigid_ode"
+    full = simulate(dc.replace(s, numerics=dc.replace(s.numerics, radial_nodes=401, rtol=1e-10,
+                                                      atol=1e-16)), shortcuts=False)
+    t, a, b = common(short, full, "central_gap")
+    assert t.size >= 30 and short.contact is None and full.contact is None
+    assert float(np.max(np.abs(a - b))) < 5e-11
+    _, xa, xb = common(short, full, "motor_position")
+    np.testing.assert_allclose(xa, xb, rtol=0, atol=1e-18)
+
+
+def test_prescribed_rigid_program_finds_its_contact(tmp_path):
+    """k = inf with segments: D = h0 - X(t) exactly; contact where X reaches h0 (here in the
+    second segment, after a hold), not where drive_velocity would put it."""
+    s = _rigid_program(tmp_path, 'end_time = "100 s"\nsegments = [{velocity = "100 nm/s", '
+                                 'duration = "10 s"}, {hold = "5 s"}, {velocity = "20 nm/s", '
+                                 'duration = "90 s"}]\n[fluid]\nshifted_plane = "35 nm"\n')
+    s = dc.replace(s, apparatus=dc.replace(s.apparatus, spring_constant=math.inf))
+    res = simulate(s)
+    # X = 1000 nm at 10 s, then 20 nm/s from 15 s: X = h0 = 1974 nm at 15 + 974/20 = 63.7 s
+    assert res.contact is not None
+    assert res.contact.time == pytest.approx(15.0 + 974.0 / 20.0, rel=1e-12)

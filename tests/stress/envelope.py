@@ -14,7 +14,10 @@ so, given ``R``, ``h0``, ``|V|``, ``eta`` and ``nu``: ``delta = T sqrt(R h0)``,
 ``E = (1 - nu^2) eta |V| R^{3/2} / (kappa h0^{5/2})``, ``k = 6 pi eta R^2 |V| beta / h0^2``
 (``beta = None``: ``k = inf``, prescribed motion), ``h_s = hs_hat h0``. Times are given in
 units of ``tau = h0/|V|``. ``atol`` is scaled with ``h0`` (``atol = ATOL_PER_RTOL rtol h0``) so
-that the error control means the same thing across the map.
+that the error control means the same thing across the map. With ``accuracy_hat`` set the
+numerics are accuracy-driven instead (issue 12): ``numerics.accuracy = accuracy_hat h0``, the
+contact zone ``zone_depth_hat h0`` deep, ``atol = ATOL_PER_ACCURACY accuracy``, and the grid and
+rtol come from :func:`~drainage_model.solver.numerics_plan.plan_numerics` (the pilot pair).
 
 Invariants checked on every run (:func:`run_case`):
 
@@ -67,6 +70,9 @@ ATOL_PER_RTOL = 0.5
 #: where the force between steps was off by up to 10 %.)
 VOLUME_TOL_PER_RTOL = 100.0
 
+#: Accuracy-driven cases: atol = ATOL_PER_ACCURACY * accuracy (the defaults: 1e-12 m at 0.1 nm).
+ATOL_PER_ACCURACY = 0.01
+
 PROTOCOLS = ("approach", "retract", "cycle", "stop0", "hold")
 
 #: Fig. 4b reference values used when a group is not varied.
@@ -108,6 +114,10 @@ class Case:
     on_contact: str = "stop"
     max_steps: int = 20000
     outer_radius_scaled: float | None = None  # r_max / sqrt(R h0); None: 0.1 R
+    #: accuracy-driven numerics: numerics.accuracy / h0 (None: ``nodes`` and ``rtol``)
+    accuracy_hat: float | None = None
+    #: numerics.contact_zone_depth / h0 (the default 500 nm at the Fig. 4b h0)
+    zone_depth_hat: float = 500e-9 / FIG4B["h0"]
 
     def label(self) -> str:
         g = []
@@ -126,6 +136,8 @@ class Case:
         g.append(self.protocol)
         if self.on_contact != "stop":
             g.append(self.on_contact)
+        if self.accuracy_hat is not None:
+            g.append(f"accuracy={self.accuracy_hat:.3g}h0")
         return ",".join(g)
 
     # ------------------------------------------------------------------ the scenario
@@ -161,11 +173,18 @@ class Case:
             apparatus=Apparatus(spring_constant=k, initial_gap=h0),
             protocol=Protocol(drive_velocity=sign * V, motor_stop_time=stop, end_time=end,
                               output_interval=end, profile_times=()),
-            numerics=Numerics(rtol=self.rtol, atol=ATOL_PER_RTOL * self.rtol * h0,
-                              radial_nodes=self.nodes, outer_radius=r_out,
-                              on_contact=self.on_contact, max_steps=self.max_steps),
+            numerics=self._numerics(h0, r_out),
             name="stress",
         )
+
+    def _numerics(self, h0: float, r_out: float | None) -> Numerics:
+        common = dict(outer_radius=r_out, on_contact=self.on_contact, max_steps=self.max_steps)
+        if self.accuracy_hat is None:
+            return Numerics(rtol=self.rtol, atol=ATOL_PER_RTOL * self.rtol * h0,
+                            radial_nodes=self.nodes, **common)
+        accuracy = self.accuracy_hat * h0
+        return Numerics(accuracy=accuracy, contact_zone_depth=self.zone_depth_hat * h0,
+                        atol=ATOL_PER_ACCURACY * accuracy, **common)
 
     def end_time(self) -> float:
         tau = self.h0 / abs(self.V)
@@ -212,6 +231,8 @@ class Outcome:
     violations: list[str] = field(default_factory=list)
     error_name: str | None = None  # ParameterError.name for "refused"
     gap_at_error: float = math.nan
+    nodes: int = 0  # radial nodes of the run (the plan's for accuracy-driven cases)
+    rtol: float = math.nan
 
     @property
     def clear(self) -> bool:
@@ -239,8 +260,8 @@ class _Pass:
     step (from the step callback) and, optionally, the pressure at given times."""
 
     def __init__(self, case: Case, scenario: Scenario, K: np.ndarray, grid, wall0: float,
-                 wall_limit: float):
-        self.solver = DrainageSolver(scenario, grid=grid, elastic_matrix=K)
+                 wall_limit: float, rtol: float | None = None):
+        self.solver = DrainageSolver(scenario, grid=grid, elastic_matrix=K, rtol=rtol)
         self.case = case
         self.wall0 = wall0
         self.wall_limit = wall_limit
@@ -283,22 +304,28 @@ def run_case(case: Case, *, wall_limit: float = 30.0, check_volume: bool = True,
     output at 3 Gauss-Legendre points inside every step, which integrates the inflow through
     ``r_max`` step by step to the order of the method."""
     from drainage_model.physics.elastic_operator import elastic_matrix_for
+    from drainage_model.solver.numerics_plan import plan_numerics
     from drainage_model.solver.stepper import default_grid
 
     wall0 = time.perf_counter()
-    if volume_tol is None:
-        volume_tol = VOLUME_TOL_PER_RTOL * case.rtol
+    rtol = case.rtol
     try:
         scenario = case.scenario()
-        grid = default_grid(scenario)
+        if case.accuracy_hat is None:
+            grid = default_grid(scenario)
+        else:  # the accuracy-driven plan (pilot pair): its grid and rtol
+            plan = plan_numerics(scenario, DrainageSolver)
+            grid, rtol = plan.grid, plan.rtol
         K = elastic_matrix_for(scenario, grid)
     except ParameterError as exc:
         return Outcome(case, "refused", str(exc), wall=time.perf_counter() - wall0,
                        error_name=exc.name)
+    if volume_tol is None:
+        volume_tol = VOLUME_TOL_PER_RTOL * rtol
     h0, hs = case.h0, scenario.fluid.shifted_plane
     force_scale = case.eta * abs(case.V) * case.R**2 / h0
-    out = Outcome(case, "ok")
-    first = _Pass(case, scenario, K, grid, wall0, wall_limit)
+    out = Outcome(case, "ok", nodes=grid.n_nodes, rtol=float(rtol))
+    first = _Pass(case, scenario, K, grid, wall0, wall_limit, rtol)
     sol = first.solver
     algebraic = sol.algebraic
     status = "ok"
@@ -334,7 +361,7 @@ def run_case(case: Case, *, wall_limit: float = 30.0, check_volume: bool = True,
                     a, b = ts[:-1], ts[1:]
                     pts = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * _GAUSS_X[None, :])
                     t_eval.append(pts.ravel())
-                second = _Pass(case, scenario, K, grid, wall0, 2 * wall_limit)
+                second = _Pass(case, scenario, K, grid, wall0, 2 * wall_limit, rtol)
                 seg_flux: list[float] = []
 
                 def on_segment(j, ts, P):

@@ -183,6 +183,59 @@ def test_invariance_property(lam_R, lam_h, lam_V, lam_eta, name):
     _assert_invariant(name, scaled(PROBLEMS[name], lam_R, lam_h, lam_V, lam_eta))
 
 
+# ------------------------------------------------------------------ accuracy-driven numerics
+#: numerics.accuracy = 1 nm and the contact zone 500 nm deep at the Fig. 4b gap, both scaled
+#: with h0 (as atol is): the plan (pilot pair, grid, rtol) is then the same dimensionless plan.
+ACCURACY_PROBLEMS = {
+    name: with_(PROBLEMS[name], accuracy_hat=1e-9 / BASE.h0)
+    for name in ("layered-approach", "layered-hold", "half_space-prescribed",
+                 "thin-layer-operator")
+}
+_ACC_REFERENCE: dict[str, tuple[dict, object]] = {}
+
+
+def _planned(case: Case) -> tuple[dict, object]:
+    s = case.scenario()
+    plan = DrainageSolver(s).plan
+    return run_dimensionless(case, s), plan
+
+
+@pytest.mark.parametrize("scale", SCALES[:3], ids=[f"R*{s[0]:.3g},h0*{s[1]:.3g},V*{s[2]:.3g},"
+                                                   f"eta*{s[3]:.3g}" for s in SCALES[:3]])
+@pytest.mark.parametrize("name", list(ACCURACY_PROBLEMS))
+def test_accuracy_driven_numerics_are_scale_invariant(name, scale):
+    """The accuracy-driven plan depends on the groups only (when accuracy, contact-zone depth
+    and atol scale with h0): the same node map r/sqrt(R h0), the same rtol, and the same
+    dimensionless run to TOL."""
+    if name not in _ACC_REFERENCE:
+        _ACC_REFERENCE[name] = _planned(ACCURACY_PROBLEMS[name])
+    ref, ref_plan = _ACC_REFERENCE[name]
+    case = scaled(ACCURACY_PROBLEMS[name], *scale)
+    run, plan = _planned(case)
+    assert plan.origin == ref_plan.origin == "accuracy"
+    L0 = math.sqrt(BASE.R * BASE.h0)
+    L1 = math.sqrt(case.R * case.h0)
+    assert plan.grid.n_nodes == ref_plan.grid.n_nodes
+    np.testing.assert_allclose(plan.grid.r / L1, ref_plan.grid.r / L0, rtol=1e-12, atol=0)
+    assert plan.rtol == pytest.approx(ref_plan.rtol, rel=1e-12)
+    d = differences(run, ref)
+    bad = {k: v for k, v in d.items() if not v <= TOL}
+    assert not bad, f"{name} at {case}: {bad}"
+
+
+def test_accuracy_driven_plan_breaks_invariance_without_the_zone_depth():
+    """With the contact zone fixed at 500 nm while h0 changes 10x, the pilot measures the
+    error over another part of the film and plans another grid: the depth is a length of the
+    problem, which is why numerics.contact_zone_depth exists (and scales above)."""
+    case = ACCURACY_PROBLEMS["layered-approach"]
+    big = scaled(case, 1.0, 10.0, 1.0, 1.0)
+    fixed = with_(big, zone_depth_hat=case.zone_depth_hat / 10.0)
+    plan_scaled = DrainageSolver(big.scenario()).plan
+    plan_fixed = DrainageSolver(fixed.scenario()).plan
+    assert plan_fixed.grid.n_nodes != plan_scaled.grid.n_nodes or \
+        plan_fixed.zone_radius != pytest.approx(plan_scaled.zone_radius, rel=1e-3)
+
+
 # ------------------------------------------------------------------ other units (TOML door)
 def _toml(case: Case, units: dict[str, tuple[str, float]]) -> str:
     """The case's scenario as a TOML file with quantities in the given units."""

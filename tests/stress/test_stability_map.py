@@ -127,6 +127,48 @@ def test_map_sample_runs_cleanly(case, allowed):
     _check(run_case(case, wall_limit=20.0), allowed)
 
 
+#: Accuracy-driven numerics (issue 12): numerics.accuracy = 0.5 nm at the Fig. 4b gap, scaled
+#: with h0 (the plan's pilot pair chooses the grid and rtol). The same invariants must hold
+#: with the grid and tolerance the planner picks, from its floor (41 nodes, rtol 1e-3) up.
+ACC = Case(accuracy_hat=0.5e-9 / FIG4B["h0"])
+ACCURACY_SAMPLE: list[tuple[Case, tuple[str, ...]]] = [
+    (ACC, OK),
+    *[(with_(ACC, T=T), OK) for T in (1e-3, 1.0, 1e3)],
+    (with_(ACC, model="half_space"), OK),
+    (with_(ACC, model="rigid"), OK),
+    *[(with_(ACC, kappa=k), OK) for k in (1e-8, 10.0)],
+    *[(with_(ACC, beta=b), OK) for b in (1e-3, 1e4)],
+    (with_(ACC, beta=None, end_tau=0.9), OK),
+    *[(with_(ACC, hs_hat=h), OK) for h in (0.0, 0.5)],
+    (with_(ACC, nu=0.0), OK),
+    *[(physical(V=V, accuracy_hat=ACC.accuracy_hat), OK) for V in (1e-9, 1e-4)],
+    *[(physical(h0=h0, accuracy_hat=ACC.accuracy_hat), OK) for h0 in (5e-8, 5e-5)],
+    (with_(ACC, protocol="retract"), OK),
+    (with_(ACC, protocol="cycle"), OK),
+    (with_(ACC, protocol="stop0"), OK),
+    (with_(ACC, protocol="hold", hold_seconds=600.0), OK),
+    (with_(ACC, T=1e-3, kappa=10.0, beta=None, hs_hat=0.0), SINGULAR),
+]
+
+
+@pytest.mark.parametrize(("case", "allowed"),
+                         [pytest.param(c, a, id=c.label()) for c, a in ACCURACY_SAMPLE])
+def test_map_sample_runs_cleanly_with_accuracy_driven_numerics(case, allowed):
+    out = run_case(case, wall_limit=20.0)
+    _check(out, allowed)
+    # the plan chose the numerics (a grid of its own, an rtol in its bounds)
+    assert out.nodes >= 41 and 1e-10 <= out.rtol <= 1e-3
+
+
+def test_accuracy_driven_map_point_tightens_with_the_accuracy():
+    """The same map point at a 10x tighter accuracy: more nodes, a smaller rtol, still clean."""
+    loose = run_case(ACC, wall_limit=20.0)
+    tight = run_case(with_(ACC, accuracy_hat=ACC.accuracy_hat / 10), wall_limit=20.0)
+    for out in (loose, tight):
+        _check(out, OK)
+    assert tight.nodes > 2 * loose.nodes and tight.rtol < loose.rtol / 5
+
+
 def test_film_closing_after_contact_ends_with_a_clear_error():
     """A rigid sphere on the spring, continued past contact: the slip-plane film h + h_s closes
     super-exponentially (the spring force grows while the Reynolds force is ~1/(h + h_s)), down
