@@ -131,14 +131,31 @@ def main(argv=None) -> int:
               f"our h(0) estimate {res.error_estimate.central_gap * 1e9:.4f} nm, picard "
               f"steps {pic.stats.get('steps')}")
     if args.cli:
-        walls = []
-        for _ in range(6):
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "drainage_model.cli", "run", "-q"], check=True)
-            walls.append(time.perf_counter() - t0)
-        print(f"drainage run end to end: median of 5 (after 1 warm-up) "
-              f"{statistics.median(walls[1:]):.3f} s; all: "
-              + ", ".join(f"{w:.3f}" for w in walls))
+        import tempfile
+
+        import drainage_model
+
+        # as installed by pip (which byte-compiles the package) and as run from a checkout
+        # where no bytecode may be written (PYTHONDONTWRITEBYTECODE=1: every module compiled
+        # from source in every process)
+        prefix = tempfile.mkdtemp(prefix="drainage-pyc-")
+        env_pyc = dict(os.environ, PYTHONPYCACHEPREFIX=prefix)
+        env_pyc.pop("PYTHONDONTWRITEBYTECODE", None)
+        subprocess.run([sys.executable, "-m", "compileall", "-q",
+                        str(Path(drainage_model.__file__).parent)], check=True, env=env_pyc)
+        env_src = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        env_src.pop("PYTHONPYCACHEPREFIX", None)
+        for label, env in (("bytecode cached (a pip install)", env_pyc),
+                           ("no bytecode written (PYTHONDONTWRITEBYTECODE=1)", env_src)):
+            walls = []
+            for _ in range(6):
+                t0 = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "drainage_model.cli", "run", "-q"],
+                               check=True, env=env)
+                walls.append(time.perf_counter() - t0)
+            print(f"drainage run end to end, {label}: median of 5 (after 1 warm-up) "
+                  f"{statistics.median(walls[1:]):.3f} s; all: "
+                  + ", ".join(f"{w:.3f}" for w in walls))
     return 0 if all_ok else 1
 
 

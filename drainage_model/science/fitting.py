@@ -270,8 +270,11 @@ def model_curve(scenario, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, An
     end = float(times[-1])
     pr = dc.replace(scenario.protocol, end_time=end, output_interval=end,
                     profile_times=tuple(times.tolist()))
-    # the model evaluations of a fit need no error estimate of their own (no companion run)
-    run = simulate(dc.replace(scenario, protocol=pr), error_estimate=False)
+    # the model evaluations of a fit need no error estimate of their own (no companion run);
+    # an elastic coating is never swapped for the rigid wall's ODE mid-fit (a stiff one would
+    # be, under an accuracy target): the objective must keep its dependence on E and delta
+    shortcuts = None if scenario.coating.model == "rigid" else False
+    run = simulate(dc.replace(scenario, protocol=pr), error_estimate=False, shortcuts=shortcuts)
     gap = np.zeros(times.size)
     force = np.zeros(times.size)
     if run.profiles:
