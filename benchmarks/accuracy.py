@@ -15,7 +15,11 @@ measured error exceeds 1e-3 nm).
 
 ``--picard``: Fig. 4b (h_s = 35 nm) at accuracy 0.05 nm against the paper's own scheme
 (``method="picard"``, its default 500 nodes and dt) in the same process, warm and cold.
-``--cli``: ``drainage run`` end to end (process start to exit), median of 5, warm disk cache.
+``--cli``: ``drainage run`` end to end (process start to exit), median of 5, warm disk cache
+(elastic matrices and the numerics plan).
+
+Warm runs recompute their plan (the pilot pair) unless said otherwise ("plan cached":
+:mod:`drainage_model.solver.plan_cache` serves it).
 
 Timing: BLAS pinned to one thread; the machine is small and may be shared: ratios are
 measured side by side in one process.
@@ -29,10 +33,12 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import dataclasses as dc  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -58,12 +64,35 @@ def with_accuracy(s, accuracy):
     return dc.replace(s, numerics=dc.replace(s.numerics, accuracy=accuracy))
 
 
+@contextlib.contextmanager
+def pilot_included():
+    """Runs inside recompute their numerics plan (the pilot pair): the plan cache's memory is
+    cleared and the disk cache points at an empty directory; the elastic matrices stay in
+    the in-process cache (warm)."""
+    from drainage_model.solver import plan_cache
+
+    old_env = os.environ.get("DRAINAGE_CACHE_DIR")
+    with tempfile.TemporaryDirectory(prefix="drainage-bench-") as tmp:
+        os.environ["DRAINAGE_CACHE_DIR"] = tmp
+        plan_cache.clear_memory()
+        try:
+            yield
+        finally:
+            plan_cache.clear_memory()
+            if old_env is None:
+                os.environ.pop("DRAINAGE_CACHE_DIR", None)
+            else:
+                os.environ["DRAINAGE_CACHE_DIR"] = old_env
+
+
 def timed(s, repeat):
+    """Warm wall time (minimum over ``repeat``), the pilot pair included in every run."""
     walls, res = [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        res = simulate(s, keep_gaps=True)
-        walls.append(time.perf_counter() - t0)
+        with pilot_included():
+            t0 = time.perf_counter()
+            res = simulate(s, keep_gaps=True)
+            walls.append(time.perf_counter() - t0)
     return min(walls), res
 
 
@@ -119,6 +148,13 @@ def main(argv=None) -> int:
         s = with_accuracy(table["fig4b_hs35"], 0.05e-9)
         ours_cold = cold(s)
         ours, res = timed(s, args.repeat)
+        simulate(s)  # its plan cached from now on
+        walls = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            simulate(s)
+            walls.append(time.perf_counter() - t0)
+        ours_cached = min(walls)
         t0 = time.perf_counter()
         pic = simulate(s, method="picard")
         pic_wall = time.perf_counter() - t0
@@ -127,12 +163,11 @@ def main(argv=None) -> int:
         pic_warm = time.perf_counter() - t0
         print(f"picard (500 nodes, paper dt): {pic_wall:.2f} s cold, {pic_warm:.2f} s warm; "
               f"ours at 0.05 nm: {ours:.3f} s warm, {ours_cold:.3f} s cold -> "
-              f"{pic_warm / ours:.0f}x warm, {pic_wall / ours_cold:.0f}x cold; "
+              f"{pic_warm / ours:.0f}x warm, {pic_wall / ours_cold:.0f}x cold; plan cached "
+              f"{ours_cached:.3f} s, {pic_warm / ours_cached:.0f}x warm; "
               f"our h(0) estimate {res.error_estimate.central_gap * 1e9:.4f} nm, picard "
               f"steps {pic.stats.get('steps')}")
     if args.cli:
-        import tempfile
-
         import drainage_model
 
         # as installed by pip (which byte-compiles the package) and as run from a checkout

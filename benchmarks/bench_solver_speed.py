@@ -7,6 +7,8 @@ of interleaved repeats), warm (elastic matrices cached) and cold (caches off):
 
 * ``default``: ``simulate(Scenario.default())`` -- accuracy-driven numerics (0.1 nm: pilot pair,
   zone grid, companion run and error estimate all included);
+* ``cached``: the same with its numerics plan from the plan cache (a repeated scenario: the
+  pilot pair skipped, the run and the estimate as before, bit for bit);
 * ``classic``: the former default, 200-node sinh grid at rtol 1e-6, one run, no estimate.
 
 Errors: the largest central-gap and contact-zone profile errors (h <= min h + 500 nm at every
@@ -23,6 +25,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 
 import argparse  # noqa: E402
 import dataclasses as dc  # noqa: E402
+import math  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -36,7 +39,7 @@ from threadpoolctl import threadpool_limits  # noqa: E402
 threadpool_limits(limits=1, user_api="blas")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from accuracy import cold, measured, reference  # noqa: E402
+from accuracy import cold, measured, pilot_included, reference  # noqa: E402
 
 from drainage_model.scenario.parameters import Scenario  # noqa: E402
 from drainage_model.solver.numerics_plan import plan_numerics  # noqa: E402
@@ -56,9 +59,15 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     s = Scenario.default()
     classic = dc.replace(s, numerics=dc.replace(s.numerics, radial_nodes=200, rtol=1e-6))
-    runs = {"default": lambda: simulate(s, keep_gaps=True),
+    def with_pilot():
+        with pilot_included():
+            return simulate(s, keep_gaps=True)
+
+    runs = {"default": with_pilot,
+            "cached": lambda: simulate(s, keep_gaps=True),
             "classic": lambda: simulate(classic, error_estimate=False, keep_gaps=True)}
-    colds = {"default": cold(s), "classic": None}
+    colds = {"default": cold(s), "cached": math.nan, "classic": None}
+    simulate(s)  # "cached": the plan from the plan cache
     t0 = time.perf_counter()
     simulate(classic, error_estimate=False)
     colds["classic"] = time.perf_counter() - t0  # its 200-node matrix was not cached yet
@@ -88,8 +97,9 @@ def main(argv=None) -> None:
               f"{colds[k]:.3f} s; {st['steps']} steps, {st['lu_decompositions']} LU; errors: "
               f"profile {e_prof * 1e9:.4f} nm, h(0) {e0 * 1e9:.4f} nm, force "
               f"{force_error(res, ref_res):.1e}; {est_text}")
-    ratio = statistics.median(walls["default"]) / statistics.median(walls["classic"])
-    print(f"default / classic wall (medians, warm): {ratio:.2f}")
+    for k in ("default", "cached"):
+        ratio = statistics.median(walls[k]) / statistics.median(walls["classic"])
+        print(f"{k} / classic wall (medians, warm): {ratio:.2f}")
 
 
 if __name__ == "__main__":

@@ -121,9 +121,13 @@ def build_time(s: Scenario, repeat: int) -> float:
 
 
 def cold_accuracy_run(s: Scenario) -> float:
-    """Wall time of one accuracy-driven ``simulate`` with both elastic-matrix caches off."""
+    """Wall time of one accuracy-driven ``simulate`` with both elastic-matrix caches and the
+    plan cache off (the pilot pair runs)."""
+    from drainage_model.solver import plan_cache
+
     old_env = os.environ.get("DRAINAGE_CACHE_DIR")
     os.environ["DRAINAGE_CACHE_DIR"] = "off"
+    plan_cache.clear_memory()
     limit = ec.cache_info().max_bytes
     ec.set_cache_limit(0)
     try:

@@ -63,7 +63,10 @@ __all__ = [
     "FORMAT_VERSION",
     "ELASTIC_KERNEL_VERSION",
     "MIN_NODES_HALF_SPACE",
+    "cache_dir",
     "disk_cache_dir",
+    "library_key",
+    "write_npz_atomically",
     "entry_key",
     "entry_path",
     "load_unit_matrix",
@@ -109,18 +112,31 @@ def _user_cache_root() -> Path | None:
         return None
 
 
+def cache_dir(subdir: str) -> Path | None:
+    """Directory ``subdir`` of the package's disk cache (``DRAINAGE_CACHE_DIR`` or the user
+    cache directory, see the module doc), or ``None`` when the disk cache is off. Not created
+    here (the first write creates it)."""
+    value = os.environ.get(ENV_VAR, "").strip()
+    if value.lower() in _OFF:
+        return None
+    if value:
+        return Path(os.path.abspath(os.path.expanduser(value))) / subdir
+    root = _user_cache_root()
+    return None if root is None else root / _APP / subdir
+
+
 def disk_cache_dir() -> Path | None:
     """Directory of the elastic entries, or ``None`` when the disk cache is off (see module doc).
 
     Not created here (the first write creates it).
     """
-    value = os.environ.get(ENV_VAR, "").strip()
-    if value.lower() in _OFF:
-        return None
-    if value:
-        return Path(os.path.abspath(os.path.expanduser(value))) / _SUBDIR
-    root = _user_cache_root()
-    return None if root is None else root / _APP / _SUBDIR
+    return cache_dir(_SUBDIR)
+
+
+def library_key() -> str:
+    """numpy and scipy versions, the machine type and numpy's CPU features: what can change
+    the rounding of a computation with the same code and inputs."""
+    return "numpy=" + _environment_key().split("numpy=", 1)[1]
 
 
 @lru_cache(maxsize=1)
@@ -220,25 +236,30 @@ def store_unit_matrix(r: np.ndarray, model: str, poisson_ratio: float, thickness
     directory = disk_cache_dir()
     if directory is None or not _worth_it(r, model):
         return False
-    tmp = None
     try:
         key = entry_key(r, model, poisson_ratio, thickness, max_xi_points)
-        path = entry_path(directory, key)
-        directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix="." + path.stem[:16] + ".", suffix=".tmp",
-                                   dir=directory)
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, S=np.asarray(S, dtype=_LE_F8), r=np.asarray(r, dtype=_LE_F8),
-                     key=np.array(key))
-        os.replace(tmp, path)
-        tmp = None
+        write_npz_atomically(entry_path(directory, key), S=np.asarray(S, dtype=_LE_F8),
+                             r=np.asarray(r, dtype=_LE_F8), key=np.array(key))
         return True
     except Exception as exc:  # noqa: BLE001  (an unwritable cache falls back to memory)
         _debug("elastic cache not written to %s (%s: %s)", directory, type(exc).__name__, exc)
         return False
-    finally:
-        if tmp is not None:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
+
+
+def write_npz_atomically(path: Path, **members: np.ndarray) -> None:
+    """``np.savez`` to a unique temporary file beside ``path``, then ``os.replace``: readers
+    see no file or a complete one; concurrent writers of one entry each replace it whole. The
+    directory is created; errors propagate (the temporary file is removed)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix="." + path.stem[:16] + ".", suffix=".tmp",
+                               dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **members)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise

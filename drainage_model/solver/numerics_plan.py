@@ -17,7 +17,8 @@ tolerance, so that it and the run before form the next pair (:func:`refined_plan
 Explicit ``numerics.radial_nodes`` / ``numerics.rtol`` override the choice (the grid is then
 the classic :func:`default_grid`, and an automatic rtol comes from :func:`rtol_for`). The plan
 depends only on the scenario, so that a solver rebuilt from the same scenario (an FMU, a sweep
-worker) gets the same grid bit for bit.
+worker) gets the same grid bit for bit; :mod:`.plan_cache` keeps it (in the process and on
+disk), so the pilot pair runs once per scenario and machine.
 """
 
 from __future__ import annotations
@@ -181,15 +182,31 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
     """
     import time as _time
 
+    from .plan_cache import load_plan, plan_key, store_plan
+
     nm = scenario.numerics
     if nm.radial_nodes is not None:
         return _explicit(scenario)
+    wall0 = _time.perf_counter()
+    key = plan_key(scenario)
+    cached = load_plan(key)
+    if cached is not None:  # the pilot pair ran before, in this process or on this machine
+        return NumericsPlan(**cached, pilot_wall_time=_time.perf_counter() - wall0)
+    plan = _pilot_plan(scenario, make_solver, wall0)
+    store_plan(key, plan)
+    return plan
+
+
+def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
+    """The plan from a pilot pair (module doc)."""
+    import time as _time
+
+    nm = scenario.numerics
     r_max = scenario.outer_radius
     R = scenario.geometry.sphere_radius
     # first guess of the zone: the undeformed paraboloid's, widened by the flattening
     depth = nm.contact_zone_depth
     zone0 = min(1.4 * math.sqrt(2.0 * R * depth), ZONE_FRACTION * r_max)
-    wall0 = _time.perf_counter()
     pilot = _pilot_scenario(scenario)
     zone, error = zone0, None
     pilot_rtol = PILOT_RTOL if nm.rtol is None else max(nm.rtol, PILOT_RTOL)

@@ -188,9 +188,16 @@ def _effectively_rigid(scenario, plan, track_shape: bool) -> Result | None:
     if not (math.isfinite(elastic) and elastic <= nm.accuracy):
         return None
     res = _rigid(scenario, track_shape)
+    k = scenario.apparatus.spring_constant
+    if k is not None and math.isinf(k):
+        # prescribed motion: the rigid film carries its pressure from t = 0 on, the coating
+        # starts stress-free (it builds the pressure within microseconds when it is this
+        # stiff); the outputs at t = 0 are the coating's
+        res.hydrodynamic_force[res.time == 0.0] = 0.0
+        res.profiles = [dc.replace(q, pressure=np.zeros_like(q.pressure)) if q.time == 0.0
+                        else q for q in res.profiles]
     ode = res.error_estimate
     f_max = float(np.max(np.abs(res.hydrodynamic_force))) if res.time.size else 0.0
-    k = scenario.apparatus.spring_constant
     force = terms["elastic_relative_drag"]
     if k is not None and math.isfinite(k) and f_max > 0:
         force = max(force, k * terms["elastic_separation"] / f_max)

@@ -889,9 +889,12 @@ class DrainageSolver:
             try:
                 self._step(t_end)
             except DrainageSolverError:
-                if not self._snapped():
+                if self._snapped():
+                    out_t, out_p = self._record_snap(te, j, out_t, out_p)
+                elif self._collapsed():
+                    self._record_collapse()
+                else:
                     raise
-                out_t, out_p = self._record_snap(te, j, out_t, out_p)
                 break
             stop = self._check_contact()
             t_hi = self.t
@@ -922,6 +925,23 @@ class DrainageSolver:
         h = self.gap(self.t, self._D[0])
         i = int(np.argmin(h))
         return bool(h[i] < SNAP_GAP and self.surface(h[i:i + 1])[0][0] < 0.0)
+
+    def _collapsed(self) -> bool:
+        """True when the steps collapsed on a film closing below :data:`VDW_CONTACT_GAP` (a
+        molecular diameter) with the run to stop at contact: without a shifted plane the
+        pressure needed to squeeze a stiff coating's film (or a Navier-slip film, whose drag
+        stays finite) diverges as h -> 0, and the film reaches h ~ 0.01 nm at a diverging
+        speed before the contact criterion h <= atol. The continuum film has closed."""
+        if self.contact is not None or self.on_contact != "stop":
+            return False
+        return bool(np.min(self.gap(self.t, self._D[0])) < VDW_CONTACT_GAP)
+
+    def _record_collapse(self) -> None:
+        """A contact of kind ``"closed"`` at the last accepted step (its step size had fallen
+        to ~1e-13 s, so the time is that exact), where the film is thinnest."""
+        i = int(np.argmin(self.gap(self.t, self._D[0])))
+        self.contact = ContactEvent(time=self.t, radius=float(self.grid.r[i]), kind="closed")
+        self.terminated = True
 
     def _record_snap(self, te, j, out_t, out_p):
         """The film snapped shut at the current time (the last accepted step; its step size

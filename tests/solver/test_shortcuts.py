@@ -285,3 +285,20 @@ def test_prescribed_rigid_program_finds_its_contact(tmp_path):
     # X = 1000 nm at 10 s, then 20 nm/s from 15 s: X = h0 = 1974 nm at 15 + 974/20 = 63.7 s
     assert res.contact is not None
     assert res.contact.time == pytest.approx(15.0 + 974.0 / 20.0, rel=1e-12)
+
+
+def test_stiff_coating_under_prescribed_motion_starts_stress_free():
+    """k = inf: the rigid film has its pressure from t = 0, the coating starts stress-free;
+    the shortcut reports the coating's F(0) = 0 (it reported the rigid film's 4.1e-5 N, 7 %
+    of the largest force) and agrees after that within its estimate."""
+    s = _stiff("half_space", 7e10, None, 0.2e-9)
+    s = dc.replace(s, apparatus=dc.replace(s.apparatus, spring_constant=math.inf),
+                   protocol=dc.replace(s.protocol, end_time=30.0, profile_times=(0.0, 10.0)))
+    res = simulate(s)
+    assert res.error_estimate.method == "rigid_first_order"
+    assert res.time[0] == 0.0 and res.hydrodynamic_force[0] == 0.0
+    assert not res.profiles[0].pressure.any() and res.profiles[1].pressure.max() > 0
+    ref = _reference(s)
+    _, fa, fb = common(res, ref, "hydrodynamic_force")
+    assert float(np.max(np.abs(fa - fb))) / float(np.max(np.abs(fb))) <= 1.5 * \
+        res.error_estimate.force

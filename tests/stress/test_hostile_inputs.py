@@ -179,12 +179,13 @@ CLI_CASES = [
      ["coating.thickness = 2.9e-06 m is too thin for the full layered influence matrix"]),
     ("step_budget", "[numerics]\nmax_steps = 3\nradial_nodes = 60\n", 1,
      ["solver failed: numerics.max_steps = 3 reached at t = "]),
-    ("singular_stiff_coating_exit_1",
-     '[coating]\nmodel = "half_space"\nyoungs_modulus = "100 GPa"\n[fluid]\n'
-     'shifted_plane = "0 nm"\n[apparatus]\nspring_constant = "inf"\n[protocol]\n'
-     'end_time = "60 s"\nprofile_times = []\n', 1,
-     ["solver failed: step size", "fell below the minimum"]),
 ]
+
+#: Prescribed motion into a 100 GPa half-space without slip: the film closes at a diverging
+#: speed (row 50 of docs/hostile_inputs.md).
+SINGULAR_STIFF = ('[coating]\nmodel = "half_space"\nyoungs_modulus = "100 GPa"\n[fluid]\n'
+                  'shifted_plane = "0 nm"\n[apparatus]\nspring_constant = "inf"\n[protocol]\n'
+                  'end_time = "60 s"\nprofile_times = []\n')
 
 
 CLI_PARAMS = [pytest.param(*c[1:], id=c[0]) for c in CLI_CASES] + [
@@ -200,6 +201,20 @@ def test_cli_hostile_scenario_file(tmp_path, capsys, text, status, fragments):
     assert got == status, err
     for fragment in fragments:
         assert fragment in err, err
+
+
+def test_cli_singular_stiff_coating_ends_at_a_contact(tmp_path, capsys):
+    """It used to end with exit 1, "solver failed: step size ... fell below the minimum" at a
+    0.03 nm film; the collapse of the film below a molecular diameter is the contact it is:
+    exit 0, the contact time and radius printed (the sphere then carries the Hertz load of
+    its ~1 um indentation through the trapped film, ~26 N)."""
+    path = tmp_path / "stiff.toml"
+    path.write_text(SINGULAR_STIFF, encoding="utf-8")
+    assert cli.main(["run", str(path)]) == 0
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err and "error" not in err
+    (line,) = [x for x in out.splitlines() if x.strip().startswith("contact")]
+    assert "at t = " in line and " r = " in line
 
 
 def test_cli_show_refuses_the_same_inputs(tmp_path, capsys):

@@ -388,3 +388,21 @@ def test_repro_prescribed_motion_stiff_thin_layer_retraction_volume():
                 h0=4.702216785484813e-05, nodes=60, end_tau=2.0, hold_seconds=3600.0)
     out = run_case(case)
     assert not out.violations, out.violations
+
+
+def test_film_collapse_below_a_molecular_gap_is_a_contact():
+    """A glass-stiff coating without a shifted plane, with Navier slip (a finite drag at h =
+    0): the film reaches ~0.01 nm at a diverging speed before h <= atol, and the steps
+    collapse. That is the film closing (a contact of kind "closed" at that time, where the
+    film is thinnest), not an error; with on_contact = "continue" it stays a clear error."""
+    s = Scenario.default()
+    s = dc.replace(s, coating=dc.replace(s.coating, youngs_modulus=7e10),
+                   fluid=dc.replace(s.fluid, shifted_plane=0.0, slip_length=50e-9),
+                   numerics=dc.replace(s.numerics, radial_nodes=80, rtol=1e-5))
+    res = simulate(s, error_estimate=False)
+    assert res.contact is not None and res.contact.kind == "closed"
+    assert 50.0 < res.contact.time < 56.0 and res.time[-1] == res.contact.time
+    assert res.minimum_gap[-1] < 1.65e-10
+    cont = dc.replace(s, numerics=dc.replace(s.numerics, on_contact="continue"))
+    with pytest.raises(DrainageSolverError, match="fell below the minimum"):
+        simulate(cont, error_estimate=False)
