@@ -33,7 +33,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import contextlib  # noqa: E402
 import dataclasses as dc  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
@@ -52,7 +51,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from work_precision import cold_accuracy_run as cold  # noqa: E402
 from work_precision import measured_errors as measured  # noqa: E402
-from work_precision import scenes  # noqa: E402
+from work_precision import pilot_included, scenes  # noqa: E402
 from work_precision import zone_reference as reference  # noqa: E402
 
 from drainage_model.solver.numerics_plan import plan_numerics  # noqa: E402
@@ -62,27 +61,6 @@ from drainage_model.solver.stepper import DrainageSolver  # noqa: E402
 
 def with_accuracy(s, accuracy):
     return dc.replace(s, numerics=dc.replace(s.numerics, accuracy=accuracy))
-
-
-@contextlib.contextmanager
-def pilot_included():
-    """Runs inside recompute their numerics plan (the pilot pair): the plan cache's memory is
-    cleared and the disk cache points at an empty directory; the elastic matrices stay in
-    the in-process cache (warm)."""
-    from drainage_model.solver import plan_cache
-
-    old_env = os.environ.get("DRAINAGE_CACHE_DIR")
-    with tempfile.TemporaryDirectory(prefix="drainage-bench-") as tmp:
-        os.environ["DRAINAGE_CACHE_DIR"] = tmp
-        plan_cache.clear_memory()
-        try:
-            yield
-        finally:
-            plan_cache.clear_memory()
-            if old_env is None:
-                os.environ.pop("DRAINAGE_CACHE_DIR", None)
-            else:
-                os.environ["DRAINAGE_CACHE_DIR"] = old_env
 
 
 def timed(s, repeat):

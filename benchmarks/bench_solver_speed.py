@@ -66,11 +66,8 @@ def main(argv=None) -> None:
     runs = {"default": with_pilot,
             "cached": lambda: simulate(s, keep_gaps=True),
             "classic": lambda: simulate(classic, error_estimate=False, keep_gaps=True)}
-    colds = {"default": cold(s), "cached": math.nan, "classic": None}
+    colds = {"default": cold(s), "cached": math.nan, "classic": cold(classic, error_estimate=False)}
     simulate(s)  # "cached": the plan from the plan cache
-    t0 = time.perf_counter()
-    simulate(classic, error_estimate=False)
-    colds["classic"] = time.perf_counter() - t0  # its 200-node matrix was not cached yet
     walls = {k: [] for k in runs}
     results = {}
     for _ in range(args.repeat):

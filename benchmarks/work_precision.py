@@ -37,12 +37,14 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import cProfile  # noqa: E402
 import dataclasses as dc  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
 import pstats  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -120,9 +122,30 @@ def build_time(s: Scenario, repeat: int) -> float:
     return best
 
 
-def cold_accuracy_run(s: Scenario) -> float:
-    """Wall time of one accuracy-driven ``simulate`` with both elastic-matrix caches and the
-    plan cache off (the pilot pair runs)."""
+@contextlib.contextmanager
+def pilot_included():
+    """Runs inside recompute their numerics plan (the pilot pair): the plan cache's memory is
+    cleared and the disk cache points at an empty directory; the elastic matrices stay in
+    the in-process cache (warm)."""
+    from drainage_model.solver import plan_cache
+
+    old_env = os.environ.get("DRAINAGE_CACHE_DIR")
+    with tempfile.TemporaryDirectory(prefix="drainage-bench-") as tmp:
+        os.environ["DRAINAGE_CACHE_DIR"] = tmp
+        plan_cache.clear_memory()
+        try:
+            yield
+        finally:
+            plan_cache.clear_memory()
+            if old_env is None:
+                os.environ.pop("DRAINAGE_CACHE_DIR", None)
+            else:
+                os.environ["DRAINAGE_CACHE_DIR"] = old_env
+
+
+def cold_accuracy_run(s: Scenario, **simulate_options) -> float:
+    """Wall time of one ``simulate`` with both elastic-matrix caches and the plan cache off
+    (the pilot pair runs, for accuracy-driven numerics)."""
     from drainage_model.solver import plan_cache
 
     old_env = os.environ.get("DRAINAGE_CACHE_DIR")
@@ -132,7 +155,7 @@ def cold_accuracy_run(s: Scenario) -> float:
     ec.set_cache_limit(0)
     try:
         t0 = time.perf_counter()
-        simulate(s)
+        simulate(s, **simulate_options)
         return time.perf_counter() - t0
     finally:
         ec.set_cache_limit(limit)
@@ -470,9 +493,10 @@ def main(argv=None) -> None:
             cold = cold_accuracy_run(sa)
             warm, res = math.inf, None
             for _ in range(repeat):
-                t0 = time.perf_counter()
-                res = simulate(sa, keep_gaps=True)
-                warm = min(warm, time.perf_counter() - t0)
+                with pilot_included():
+                    t0 = time.perf_counter()
+                    res = simulate(sa, keep_gaps=True)
+                    warm = min(warm, time.perf_counter() - t0)
             eh, ef = errors(res, ref)
             ep = profile_error(res, ref_zone)
             est = res.error_estimate
