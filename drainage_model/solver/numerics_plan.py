@@ -193,7 +193,8 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
     if cached is not None:  # the pilot pair ran before, in this process or on this machine
         return NumericsPlan(**cached, pilot_wall_time=_time.perf_counter() - wall0)
     plan = _pilot_plan(scenario, make_solver, wall0)
-    store_plan(key, plan)
+    if plan.predicted_error is not None:  # a failed pilot (planned blind) is not kept
+        store_plan(key, plan)
     return plan
 
 

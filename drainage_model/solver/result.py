@@ -53,9 +53,12 @@ SERIES_UNITS = OPTIONAL_TIMESERIES_UNITS
 @dataclass(frozen=True)
 class ContactEvent:
     """First time the surfaces met, and where: ``kind = "closed"``, the film closed (min h
-    reached zero); ``"adhesive"``, with the 9-3 surface-force law the film reached the gap of
+    reached zero -- within atol without a shifted plane, 0.165 nm under a bare van der Waals
+    attraction, or below 0.165 nm where the steps collapsed on a film closing at a diverging
+    speed); ``"adhesive"``, with the 9-3 surface-force law the film reached the gap of
     strongest attraction ``3^(1/6) z0`` (inside it the repulsive wall holds the surfaces
-    apart near ``z0``: adhesive contact)."""
+    apart near ``z0``: adhesive contact); ``"snap"``, an attractive surface force pulled the
+    film shut (the steps collapsed below 1 nm where the force attracts)."""
 
     time: float
     radius: float

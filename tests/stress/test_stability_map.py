@@ -330,7 +330,8 @@ def test_stiff_coating_prescribed_motion_fails_only_next_to_contact(E):
     [apparatus] spring_constant = "inf" exited 1 with "step size 2.74e-14 s fell below the
     minimum at t = 18.8404407 s (min gap 805.9 nm)", 40 % of h0 from contact: the trial step to
     t = 34.26 s (past h0/V = 31.84 s, h < 0) built a NaN Jacobian that every retry reused.
-    Now it runs past the rigid contact time and gives up only at a sub-nanometre film."""
+    Now it runs past the rigid contact time and ends where the film collapses below a
+    molecular diameter (a contact of kind "closed"; a solver error at a coarser plan)."""
     s = _fig4b(coating=dict(model="half_space", thickness=None, youngs_modulus=E),
                fluid=dict(shifted_plane=0.0),
                apparatus=dict(spring_constant=math.inf))
@@ -343,6 +344,9 @@ def test_stiff_coating_prescribed_motion_fails_only_next_to_contact(E):
         assert sol.outputs().minimum_gap < 1e-2 * s.apparatus.initial_gap
     else:
         assert r.contact is not None or r.time[-1] == 60.0
+        if r.contact is not None:
+            assert r.contact.time > s.apparatus.initial_gap / s.protocol.drive_velocity
+            assert r.contact.kind == "closed" and r.minimum_gap[-1] < 1.65e-10
 
 
 @pytest.mark.parametrize("hs", [0.0, 35e-9])
