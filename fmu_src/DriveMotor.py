@@ -42,9 +42,18 @@ accumulate rounding in t). An oscillation is sampled at the communication points
 in the step). ``stop_time`` and ``stop_request`` stop the motor (oscillation included) as
 above.
 
+``velocity_averaging = dt > 0`` replaces the sampled velocity by its mean over the next
+``dt`` seconds, ``drive_velocity(t) = (X(min(t + dt, t_s)) - X(t)) / dt`` (0 once stopped): with
+``dt`` the master's (fixed) communication step the drainage FMU integrates exactly the motor's
+displacement over every step, so its motor position is exact at the communication points and a
+breakpoint or an oscillation inside a step costs a second-order error instead of a first-order
+one (measured in tests/cosim/fmu/test_drive_motor_program.py). A ``stop_request`` cannot be
+anticipated: the mean assumes the motor runs.
+
 ``motor_position(t)`` (m) is the motor displacement of the motor's own law: ``X(t)`` of the
 program (or ``int V min(1, (s - t0)/T_r) ds`` without one), frozen at its value at the first
-communication point where the motor is stopped.
+communication point where the motor is stopped (with ``velocity_averaging``: at ``stop_time``,
+where the averaged velocity stopped it).
 """
 
 # Several FMUs in one process share module names. fmpy deletes an FMU's extracted folder
@@ -105,6 +114,13 @@ class DriveMotor(GuardedSlave):
                            "(segments, trajectory, trajectory_interpolation, oscillation, "
                            "drive_velocity, motor_stop_time), SI numbers, e.g. 'oscillation = "
                            "{amplitude = 1e-09, frequency = 10}'; empty: velocity and ramp_time")
+        self.add_parameter("velocity_averaging", "Real", 0.0,
+                           "0: drive_velocity is the velocity at the communication point; "
+                           "> 0: its mean over the next velocity_averaging seconds, "
+                           "(X(t + dt) - X(t))/dt (the stop_time included): set it to the "
+                           "master's communication step, and the drainage FMU's motor "
+                           "position is exact at every communication point", unit="s",
+                           min=0.0)
         self.add_input("stop_request", "Boolean", False,
                        "request to stop the motor (e.g. from a force sensor); latched")
         self.add_output("drive_velocity", "Real", self._drive_velocity,
@@ -162,6 +178,11 @@ class DriveMotor(GuardedSlave):
     def _drive_velocity(self) -> float:
         if self._stopped():
             return 0.0
+        dt = self.param("velocity_averaging")
+        if dt > 0.0:  # the mean over [t, t + dt]: exact positions at the next point
+            t = self.time
+            t_hi = min(t + dt, max(t, self.param("stop_time")))
+            return (self._position(t_hi) - self._position(t)) / dt
         program = self._motor_program()
         if program is not None:
             t = self.time - self.start_time
@@ -204,6 +225,11 @@ class DriveMotor(GuardedSlave):
         if not 0.0 <= tr < float("inf"):
             raise ParameterError("ramp_time", tr, "[0, inf)",
                                  requirement="must be >= 0 s and finite", unit="s")
+        dt = self.param("velocity_averaging")
+        if not 0.0 <= dt < float("inf"):
+            raise ParameterError("velocity_averaging", dt, "[0, inf)", unit="s",
+                                 requirement="must be >= 0 s and finite (0: the velocity at "
+                                             "the communication point)")
         text = self.param("program")
         self._program_text, self._program = text, None
         if text.strip():
@@ -222,7 +248,12 @@ class DriveMotor(GuardedSlave):
                 self._x_stop = self._position(self.time)
                 self._latched = True
             elif t_end >= self.param("stop_time"):
-                self._x_stop = self._position(t_end)
+                # where the drainage FMU's motor is now: held at the sampled velocity it ran
+                # to t_end; with the averaged velocity it stopped at stop_time
+                t_x = t_end
+                if self.param("velocity_averaging") > 0.0:
+                    t_x = max(self.time, self.param("stop_time"))
+                self._x_stop = self._position(t_x)
                 self._latched = True
 
     def _extra_state(self):

@@ -103,6 +103,27 @@ def test_stop_request_and_stop_time_freeze_the_program(slave):
     assert not s.errors() and not s2.errors()
 
 
+@pytest.mark.parametrize("params", [
+    {"program": CYCLE + "\n" + OSCILLATION, "stop_time": 27.3},
+    {"velocity": 50e-9, "ramp_time": 4.0, "stop_time": 9.25},
+], ids=["program", "ramp"])
+def test_averaged_velocity_integrates_to_the_motor_position(slave, params):
+    """velocity_averaging = h: the held outputs integrate to X(t) - X(0) at every
+    communication point (a stop_time inside a step included: the last mean stops there, and
+    motor_position freezes at X(stop_time)), then 0."""
+    h = 0.75
+    s = slave("DriveMotor").start({**params, "velocity_averaging": h})
+    times = communication_points(0.0, 30.0, h)
+    rows = _motor_rows(s, times)
+    v = np.array([r[0] for r in rows])
+    x_held = np.concatenate(([0.0], np.cumsum(v[:-1] * np.diff(times))))
+    x_motor = np.array([r[1] for r in rows])  # X(0) = a sin(phase) with the oscillation
+    np.testing.assert_allclose(x_held, x_motor - x_motor[0], rtol=0, atol=1e-18)
+    stop = params["stop_time"]
+    assert np.all(v[times >= stop] == 0.0) and np.all(v[times < stop - h] != 0.0)
+    assert not s.errors()
+
+
 def test_without_a_program_motor_position_is_the_integral_of_the_law(slave):
     s = slave("DriveMotor").start({"velocity": 50e-9, "ramp_time": 4.0, "stop_time": 9.0})
     times = communication_points(0.0, 12.0, 1.0)
@@ -126,6 +147,7 @@ def test_without_a_program_motor_position_is_the_integral_of_the_law(slave):
      "program: protocol.trajectory: /no/such/motor.csv: cannot read the file"),
     ({"program": OSCILLATION, "ramp_time": 2.0}, "ramp_time = 2.0 s is invalid: must be 0 s "
                                                  "with a program"),
+    ({"velocity_averaging": -0.5}, "velocity_averaging = -0.5 s is invalid: must be >= 0 s"),
 ])
 def test_bad_program_is_fatal_and_named(slave, capfd, params, fragment):
     """fmi2ExitInitializationMode returns fmi2Fatal (4); the message names the key, in the
@@ -150,9 +172,9 @@ def test_trajectory_program(slave, tmp_path):
 
 
 # ------------------------------------------------------------------ the cycle, coupled
-def _coupled_cycle(fmus, text: str, t_end: float, step: float):
-    components = [Component("motor", fmus["DriveMotor"], {"program": text}),
-                  Component("drainage", fmus["SoftContactDrainage"], COARSE)]
+def _coupled_cycle(fmus, text: str, t_end: float, step: float, numerics=COARSE, **motor):
+    components = [Component("motor", fmus["DriveMotor"], {"program": text, **motor}),
+                  Component("drainage", fmus["SoftContactDrainage"], numerics)]
     connections = [("motor.drive_velocity", "drainage.drive_velocity"),
                    ("motor.motor_stop", "drainage.motor_stop")]
     with JacobiMaster(components, connections) as master:
@@ -161,10 +183,10 @@ def _coupled_cycle(fmus, text: str, t_end: float, step: float):
                                                "motor.drive_velocity"])
 
 
-def _direct_at_breakpoints(program, times):
+def _direct_at_breakpoints(program, times, numerics=COARSE):
     """The direct solver with the motor program: velocity changed exactly at each
     breakpoint, outputs at ``times``."""
-    ref = DirectDrainage(drainage_values(COARSE), float(program.velocity(0.0)))
+    ref = DirectDrainage(drainage_values(numerics), float(program.velocity(0.0)))
     solver = ref.solver
     rows = [ref.outputs()]
     breaks = list(program.breakpoints(float(times[-1])))
@@ -217,3 +239,41 @@ def test_cycle_off_its_breakpoints_is_first_order_in_the_step(fmus):
     assert diffs[0] > diffs[1] > diffs[2]
     assert 0.5 <= order <= 1.5
     assert not math.isnan(order)
+
+
+#: the drainage FMU's time error well below the coupling error being measured
+TIGHT = {"numerics.radial_nodes": 80, "numerics.rtol": 1e-9}
+
+
+def test_averaged_velocity_makes_the_coupling_second_order(fmus):
+    """The same cycle (breakpoints inside the steps) with velocity_averaging = the step: the
+    drainage FMU gets the motor's mean velocity over each step, so its motor position is
+    exact at every communication point and the coupling error falls like the step squared,
+    far below the sampled velocity's. Measured: 1.0e-3, 2.2e-4, 6.7e-5 at h = 0.4, 0.2, 0.1 s
+    (order 1.95; sampled 7.5e-2 at 0.4 s)."""
+    text = ("segments = [{velocity = 6.2e-08, duration = 10.33}, {hold = 5.44}, "
+            "{velocity = -6.2e-08, duration = 9.9}]")
+    program = program_from_toml(text)
+    steps, diffs, sampled = (0.4, 0.2, 0.1), [], []
+    for h in steps:
+        result = _coupled_cycle(fmus, text, 30.0, h, TIGHT, velocity_averaging=h)
+        times = result["time"]
+        ref = _direct_at_breakpoints(program, times, TIGHT)
+        diffs.append(max(max_rel_diff(result[f"drainage.{n}"], ref[n])
+                         for n in ("central_gap", "hydrodynamic_force")))
+        # the motor's mean velocity integrates to the program's position at every point
+        x = np.concatenate(([0.0], np.cumsum(result["motor.drive_velocity"][:-1]
+                                             * np.diff(times))))
+        np.testing.assert_allclose(x, [program.position(t) for t in times], rtol=0,
+                                   atol=1e-18)
+        if h == steps[0]:
+            plain = _coupled_cycle(fmus, text, 30.0, h, TIGHT)
+            sampled.append(max(max_rel_diff(plain[f"drainage.{n}"], ref[n])
+                               for n in ("central_gap", "hydrodynamic_force")))
+    order = fit_order(steps, diffs)
+    print(f"cycle off the breakpoints, averaged velocity: max rel. difference {diffs} at "
+          f"h = {steps} (sampled: {sampled[0]:.3g} at h = {steps[0]}), observed order "
+          f"{order:.2f}")
+    assert diffs[0] < 0.2 * sampled[0]
+    assert diffs[0] > diffs[1] > diffs[2]
+    assert order >= 1.6
