@@ -78,7 +78,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     if shortcuts is None:
         shortcuts = nm.radial_nodes is None
     if solver is None and rigid and shortcuts and not beyond_film:
-        return _rigid(scenario, track_shape)
+        return _rigid(scenario, track_shape, keep_gaps)
     wall0 = _time.perf_counter()
     if solver is not None:
         res = run_protocol(scenario, solver, wall0=wall0, setup_time=0.0, progress=progress,
@@ -89,7 +89,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         return res
     plan = plan_numerics(scenario, DrainageSolver)
     if shortcuts and not beyond_film:
-        stiff = _effectively_rigid(scenario, plan, track_shape)
+        stiff = _effectively_rigid(scenario, plan, track_shape, keep_gaps)
         if stiff is not None:
             stiff.stats["wall_time"] = _time.perf_counter() - wall0  # pilot and bound included
             return stiff
@@ -163,7 +163,7 @@ def _estimate(scenario, fine: Result, comp: Result, grid, plan, rtol) -> ErrorEs
                                zone_depth=nm.contact_zone_depth)
 
 
-def _effectively_rigid(scenario, plan, track_shape: bool) -> Result | None:
+def _effectively_rigid(scenario, plan, track_shape: bool, keep_gaps: bool) -> Result | None:
     """The rigid wall's scalar ODE for an elastic coating whose neglected deformation is below
     the accuracy, or None. The bound is SAFETY x the first-order small-deformation terms of
     :func:`~drainage_model.solver.rigid_shortcut.rigid_shortcut_error_terms` (the central
@@ -187,7 +187,7 @@ def _effectively_rigid(scenario, plan, track_shape: bool) -> Result | None:
     elastic = SAFETY * layer * terms["elastic"]
     if not (math.isfinite(elastic) and elastic <= nm.accuracy):
         return None
-    res = _rigid(scenario, track_shape)
+    res = _rigid(scenario, track_shape, keep_gaps)
     k = scenario.apparatus.spring_constant
     if k is not None and math.isinf(k):
         # prescribed motion: the rigid film carries its pressure from t = 0 on, the coating
@@ -212,11 +212,18 @@ def _effectively_rigid(scenario, plan, track_shape: bool) -> Result | None:
     return res
 
 
-def _rigid(scenario, track_shape: bool) -> Result:
-    """The exact scalar ODE of a rigid sphere; its estimate is the ODE's time tolerance."""
+def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result:
+    """The exact scalar ODE of a rigid sphere; its estimate is the ODE's time tolerance.
+    ``keep_gaps``: the gaps D + r^2/2R at the output times on the profiles' grid."""
+    from .numerics_plan import default_grid
     from .rigid_shortcut import _ODE_RTOL, simulate_rigid_scalar
 
     res = simulate_rigid_scalar(scenario, track_shape=track_shape)
+    if keep_gaps:
+        r = default_grid(scenario).r
+        res.extra.update(gap_times=res.time.copy(), gap_r=r.copy(),
+                         gaps=res.central_gap[:, None] + r[None, :] ** 2
+                         / (2.0 * scenario.geometry.sphere_radius))
     nm = scenario.numerics
     hs = scenario.fluid.shifted_plane
     # LSODA's global error at rtol 1e-12, bounded as 2 rtol (h + h_s): no space error

@@ -302,3 +302,19 @@ def test_stiff_coating_under_prescribed_motion_starts_stress_free():
     _, fa, fb = common(res, ref, "hydrodynamic_force")
     assert float(np.max(np.abs(fa - fb))) / float(np.max(np.abs(fb))) <= 1.5 * \
         res.error_estimate.force
+
+
+def test_shortcut_results_keep_their_gaps_on_request():
+    """keep_gaps=True holds for the shortcuts too (it raised KeyError on their results): the
+    rigid profile D + r^2/2R at every output time on the profiles' grid."""
+    rigid = dc.replace(BASE, coating=dc.replace(BASE.coating, model="rigid"),
+                       protocol=dc.replace(BASE.protocol, end_time=30.0, profile_times=()))
+    for s in (rigid, _stiff("half_space", 7e10, None, 0.2e-9)):
+        res = simulate(s, keep_gaps=True)
+        assert res.error_estimate.method in ("exact_rigid_ode", "rigid_first_order")
+        gaps, r = res.extra["gaps"], res.extra["gap_r"]
+        np.testing.assert_array_equal(res.extra["gap_times"], res.time)
+        assert gaps.shape == (res.time.size, r.size)
+        np.testing.assert_array_equal(gaps[:, 0], res.central_gap)
+        np.testing.assert_allclose(gaps[-1], res.central_gap[-1] + r**2 / (2 * 19.1e-3),
+                                   rtol=1e-15)
