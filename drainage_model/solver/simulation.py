@@ -14,6 +14,7 @@ says whether the target was met.
 from __future__ import annotations
 
 import dataclasses as dc
+import math
 import time as _time
 from collections.abc import Callable
 
@@ -165,16 +166,19 @@ def _estimate(scenario, fine: Result, comp: Result, grid, plan, rtol) -> ErrorEs
 
 def _effectively_rigid(scenario, plan, track_shape: bool, keep_gaps: bool) -> Result | None:
     """The rigid wall's scalar ODE for an elastic coating whose neglected deformation is below
-    the accuracy, or None. The bound is SAFETY x the first-order small-deformation terms of
-    :func:`~drainage_model.solver.rigid_shortcut.rigid_shortcut_error_terms` (the central
-    deformation u(0) of the rigid pressure, the largest of the profile's, plus the change of
-    D it causes through the drag). Their half-space constants bound a bonded layer, loosely
-    for a thin one (10x at delta = 10 um, E = 1 GPa under Fig. 4b), so both terms are scaled by
-    the layer's own stiffening, measured by the pilot run of the full model: its largest
-    central deformation over the half-space u(0) (<= 1). Measured against 401-node runs of
-    the full model (tests/solver/test_shortcuts.py): the estimate is 3.5-4.3x the error."""
-    import math
+    the accuracy, or None.
 
+    The error of neglecting the coating is bounded twice, and the larger bound is the
+    estimate: (1) SAFETY x the first-order small-deformation terms of
+    :func:`~drainage_model.solver.rigid_shortcut.rigid_shortcut_error_terms` (the central
+    deformation u(0) of the rigid pressure plus the change of D it causes through the drag;
+    half-space constants, scaled by the layer's stiffening that the pilot measured, its
+    central deformation over the half-space u(0)); (2) SAFETY x the *measured* model
+    difference: the full model and the rigid wall's finite-volume model on the same coarse
+    grid (MODEL_CHECK_PANELS panels, rtol MODEL_CHECK_RTOL), whose difference in the contact
+    zone is the coating's effect with the grid's error largely cancelled. (2) covers what the
+    first-order terms miss: a thin layer under a soft spring (T = 0.05, beta = 0.14: the
+    scaled terms gave 0.0026 nm for a 0.044 nm error; benchmarks/estimate_honesty.py)."""
     nm = scenario.numerics
     if scenario.coating.model == "rigid" or plan.pilot_deformation is None \
             or plan.pilot_deformation > RIGID_SCREEN * nm.accuracy:
@@ -186,6 +190,13 @@ def _effectively_rigid(scenario, plan, track_shape: bool, keep_gaps: bool) -> Re
     layer = min(1.0, plan.pilot_deformation / u0) if u0 > 0 else 1.0
     elastic = SAFETY * layer * terms["elastic"]
     if not (math.isfinite(elastic) and elastic <= nm.accuracy):
+        return None
+    measured = _model_difference(scenario, plan)
+    if measured is None:
+        return None
+    gap_diff, force_diff = measured
+    elastic = max(elastic, SAFETY * gap_diff)
+    if elastic > nm.accuracy:
         return None
     res = _rigid(scenario, track_shape, keep_gaps)
     k = scenario.apparatus.spring_constant
@@ -201,15 +212,61 @@ def _effectively_rigid(scenario, plan, track_shape: bool, keep_gaps: bool) -> Re
     force = terms["elastic_relative_drag"]
     if k is not None and math.isfinite(k) and f_max > 0:
         force = max(force, k * terms["elastic_separation"] / f_max)
-    force *= layer
+    force = max(layer * force, force_diff)
     gap = elastic + ode.central_gap
     res.error_estimate = ErrorEstimate(
         central_gap=gap, minimum_gap=gap, profile=elastic + ode.profile,
         force=SAFETY * force + ode.force, accuracy=nm.accuracy,
         met=elastic + ode.profile <= nm.accuracy, method="rigid_first_order", rtol=ode.rtol)
     res.stats.update(shortcut="effectively_rigid", pilot_wall_time=plan.pilot_wall_time,
-                     pilot_deformation=plan.pilot_deformation)
+                     pilot_deformation=plan.pilot_deformation,
+                     measured_model_difference=gap_diff)
     return res
+
+
+#: Grid and tolerance of the measured model difference of the effectively-rigid shortcut.
+MODEL_CHECK_PANELS = 40
+MODEL_CHECK_RTOL = 1e-7
+
+
+def _model_difference(scenario, plan) -> tuple[float, float] | None:
+    """``(gap, force)``: the largest difference between the full model and the rigid wall's
+    model on the same MODEL_CHECK_PANELS-panel zone grid, of h over the contact zone (m, at
+    the output times both reach before a contact) and of the force (relative to its largest
+    value); None if either run fails. Both runs share the grid, so their difference is the
+    coating's effect with the discretisation error largely cancelled; the tolerance keeps the
+    two runs' time errors (~rtol h each) well below it."""
+    from ..physics.radial_grid import zone_grid
+    from .numerics_plan import ZONE_FRACTION
+
+    nm = scenario.numerics
+    grid = zone_grid(scenario.outer_radius, MODEL_CHECK_PANELS,
+                     plan.zone_radius or 0.5 * scenario.outer_radius, ZONE_FRACTION)
+    rigid = dc.replace(scenario, coating=dc.replace(scenario.coating, model="rigid"))
+    runs = []
+    try:
+        for s in (scenario, rigid):
+            sol = DrainageSolver(s, grid=grid, rtol=MODEL_CHECK_RTOL)
+            runs.append(run_protocol(s, sol, wall0=0.0, setup_time=0.0, keep_gaps=True))
+    except Exception:  # noqa: BLE001  (a failed check: the full model runs instead)
+        return None
+    a, b = runs
+    t_end = min((r.contact.time for r in runs if r.contact is not None), default=math.inf)
+    common, ia, ib = np.intersect1d(a.extra["gap_times"], b.extra["gap_times"],
+                                    return_indices=True)
+    keep = common < t_end
+    if not keep.any():
+        return None
+    ha, hb = a.extra["gaps"][ia][keep], b.extra["gaps"][ib][keep]
+    zone = ha <= ha.min(axis=1, keepdims=True) + nm.contact_zone_depth
+    gap = float(np.max(np.where(zone, np.abs(ha - hb) + 2.0 * MODEL_CHECK_RTOL
+                                * (ha + scenario.fluid.shifted_plane), 0.0)))
+    _, oa, ob = np.intersect1d(a.time, b.time, return_indices=True)
+    oa, ob = oa[a.time[oa] < t_end], ob[b.time[ob] < t_end]
+    fa, fb = a.hydrodynamic_force[oa], b.hydrodynamic_force[ob]
+    f_max = float(np.max(np.abs(fa))) if fa.size else 0.0
+    force = float(np.max(np.abs(fa - fb))) / f_max if f_max > 0 else 0.0
+    return gap, force
 
 
 def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result:
