@@ -33,6 +33,11 @@ MAX_REFINEMENTS = 2
 #: Screen of the effectively-rigid shortcut: the pilot's largest central deformation must be
 #: below this share of the accuracy before the first-order bound (>= 2x it) is computed (~30 ms).
 RIGID_SCREEN = 0.5
+#: ... and the planned grid at least this large: the shortcut costs ~0.12 s (its bounds, the
+#: measured model difference, the ODE), the full model of a stiff coating (run + companion)
+#: about that at 300 nodes (measured: 0.04 s at 71, 0.09 s at 219, 0.13 s at 309, 0.34 s at
+#: 489 nodes, warm), so below this the shortcut would cost more than it saves.
+RIGID_MIN_NODES = 300
 
 
 def simulate(scenario, *, progress: Callable[[float, float], None] | None = None,
@@ -181,7 +186,8 @@ def _effectively_rigid(scenario, plan, track_shape: bool, keep_gaps: bool) -> Re
     scaled terms gave 0.0026 nm for a 0.044 nm error; benchmarks/estimate_honesty.py)."""
     nm = scenario.numerics
     if scenario.coating.model == "rigid" or plan.pilot_deformation is None \
-            or plan.pilot_deformation > RIGID_SCREEN * nm.accuracy:
+            or plan.pilot_deformation > RIGID_SCREEN * nm.accuracy \
+            or plan.grid.n_nodes < RIGID_MIN_NODES:
         return None
     from .rigid_shortcut import SAFETY, rigid_shortcut_error_terms  # scipy.integrate: 0.4 s
 
@@ -226,7 +232,7 @@ def _effectively_rigid(scenario, plan, track_shape: bool, keep_gaps: bool) -> Re
 
 #: Grid and tolerance of the measured model difference of the effectively-rigid shortcut.
 MODEL_CHECK_PANELS = 40
-MODEL_CHECK_RTOL = 1e-7
+MODEL_CHECK_RTOL = 1e-6
 
 
 def _model_difference(scenario, plan) -> tuple[float, float] | None:

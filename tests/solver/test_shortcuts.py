@@ -197,24 +197,26 @@ def _stiff(model, E, thickness, accuracy):
                       numerics=dc.replace(BASE.numerics, accuracy=accuracy))
 
 
-#: the full model on 401 nodes at rtol 1e-9: its own error ~0.003 nm (401 vs 201 nodes differ by
-#: 0.0096 nm in h(0)), well below the shortcut's errors (0.011-0.13 nm) that it measures
+#: the full model on 801 nodes at rtol 1e-9: its own error ~0.001 nm (401 vs 201 nodes differ
+#: by 0.0096 nm in h(0)), below the shortcut's errors (0.006-0.012 nm) that it measures
 def _reference(s):
-    return simulate(dc.replace(s, numerics=dc.replace(s.numerics, radial_nodes=401, rtol=1e-9,
+    return simulate(dc.replace(s, numerics=dc.replace(s.numerics, radial_nodes=801, rtol=1e-9,
                                                       atol=1e-16)),
                     shortcuts=False, error_estimate=False)
 
 
 @pytest.mark.parametrize(("model", "E", "thickness", "accuracy"), [
-    ("layered", 7e10, 54e-6, 0.1e-9),    # glass-stiff coating at the default accuracy
-    ("half_space", 7e10, None, 0.2e-9),
-    ("layered", 1e9, 10e-6, 1e-9),       # a thin glassy polymer film at 1 nm
-], ids=["layered_70GPa_0.1nm", "half_space_70GPa_0.2nm", "thin_layer_1GPa_1nm"])
+    ("layered", 7e10, 54e-6, 0.05e-9),   # a glass-stiff coating
+    ("half_space", 2e11, None, 0.05e-9),
+    ("layered", 1e10, 10e-6, 0.05e-9),   # a thin stiff film
+], ids=["layered_70GPa", "half_space_200GPa", "thin_layer_10GPa"])
 def test_stiff_coating_takes_the_rigid_shortcut_with_an_honest_estimate(model, E, thickness,
                                                                          accuracy):
-    """Under an accuracy target a coating whose deformation (first-order bound x SAFETY,
-    scaled by the pilot's measured layer stiffening) is below the target runs as the rigid
-    ODE. Measured: estimate / error 4.3, 6.1, 3.5 (h(0), vs the 401-node full model)."""
+    """Under an accuracy target that would need a large grid (>= RIGID_MIN_NODES) a coating
+    whose deformation is below the target runs as the rigid ODE: its estimate is the larger of
+    the first-order bound (x SAFETY, scaled by the pilot's layer stiffening) and SAFETY x the
+    measured model difference. Measured: estimate / error 4.1, 6.1, 3.5 (h(0), against the
+    801-node full model)."""
     s = _stiff(model, E, thickness, accuracy)
     res = simulate(s)
     est = res.error_estimate
@@ -234,6 +236,13 @@ def test_rigid_shortcut_is_not_taken_where_its_bound_exceeds_the_accuracy():
     # the half-space at 70 GPa: bound 0.107 nm, so at 0.1 nm the full model runs
     res = simulate(_stiff("half_space", 7e10, None, 0.1e-9))
     assert res.error_estimate.method == "richardson" and "shortcut" not in res.stats
+    # nor where the full model is cheaper than the shortcut (219 planned nodes < 300): the
+    # 70 GPa layer at 0.1 nm, whose bound (0.049 nm) would allow it
+    from drainage_model.solver.simulation import RIGID_MIN_NODES
+
+    res = simulate(_stiff("layered", 7e10, 54e-6, 0.1e-9))
+    assert res.error_estimate.method == "richardson"
+    assert res.stats["radial_nodes"] < RIGID_MIN_NODES
     # the default soft coating: the pilot's deformation (~100 nm) screens it out at once
     assert simulate(BASE).error_estimate.method == "richardson"
     # explicit numerics, or shortcuts=False: never
@@ -287,11 +296,16 @@ def test_prescribed_rigid_program_finds_its_contact(tmp_path):
     assert res.contact.time == pytest.approx(15.0 + 974.0 / 20.0, rel=1e-12)
 
 
-def test_stiff_coating_under_prescribed_motion_starts_stress_free():
+def test_stiff_coating_under_prescribed_motion_starts_stress_free(monkeypatch):
     """k = inf: the rigid film has its pressure from t = 0, the coating starts stress-free;
-    the shortcut reports the coating's F(0) = 0 (it reported the rigid film's 4.1e-5 N, 7 %
-    of the largest force) and agrees after that within its estimate."""
-    s = _stiff("half_space", 7e10, None, 0.2e-9)
+    the shortcut reports the coating's F(0) = 0 (it reported the rigid film's pressure, 7 %
+    of the largest force) and agrees after that within its estimate. (Prescribed motion
+    plans 41 nodes, where the full model is cheaper than the shortcut: the cost rule is
+    lifted here to test the start.)"""
+    from drainage_model.solver import simulation
+
+    monkeypatch.setattr(simulation, "RIGID_MIN_NODES", 0)
+    s = _stiff("half_space", 2e11, None, 0.05e-9)
     s = dc.replace(s, apparatus=dc.replace(s.apparatus, spring_constant=math.inf),
                    protocol=dc.replace(s.protocol, end_time=30.0, profile_times=(0.0, 10.0)))
     res = simulate(s)
@@ -309,7 +323,7 @@ def test_shortcut_results_keep_their_gaps_on_request():
     rigid profile D + r^2/2R at every output time on the profiles' grid."""
     rigid = dc.replace(BASE, coating=dc.replace(BASE.coating, model="rigid"),
                        protocol=dc.replace(BASE.protocol, end_time=30.0, profile_times=()))
-    for s in (rigid, _stiff("half_space", 7e10, None, 0.2e-9)):
+    for s in (rigid, _stiff("half_space", 2e11, None, 0.05e-9)):
         res = simulate(s, keep_gaps=True)
         assert res.error_estimate.method in ("exact_rigid_ode", "rigid_first_order")
         gaps, r = res.extra["gaps"], res.extra["gap_r"]
