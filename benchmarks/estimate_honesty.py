@@ -12,13 +12,12 @@ reference (times before a contact window of 100 x the two runs' contact-time dif
 their ratio. The issue asks for measured / estimate <= 1.5 and estimate / measured <= 10 where
 the measured error exceeds 1e-3 nm.
 
-Measured (17 Dec, seeds 7 and 11, 0.2 nm): 19 of 20 cases within the bounds (ratios 0.04-1.00,
-median 0.90); one outside, T = 11.9, beta = 0.38, no slip: 1.57. There the error is the time
-error at early times (h ~ 1.9 um, 32 steps for the whole run): 2.3 rtol h at the run's rtol,
-falling 3.7x at rtol/4 but 200x at rtol/16, so the companion at 4 rtol does not carry four times
-the run's time error and the Richardson estimate sees the space part only. (A tenth-accuracy
-reference is no reference here: at 0.02 nm the same mechanism leaves 0.044 nm, 2.7x its own
-estimate, in another case.)
+Measured (17 Dec, seeds 7 and 11, 0.2 nm): all 20 cases within the bounds, ratios 0.39-1.30,
+median 0.95. Before the step cap of the accuracy plan (numerics_plan.MIN_STEPS_PER_RUN) two were
+outside, 1.57 (T = 11.9, beta = 0.38, no slip) and 1.55 (T = 0.118, beta = 0.13): runs of ~32
+large steps whose early-time time error (2.3 rtol h) did not scale with the tolerance, so the 4
+rtol companion did not carry four times the run's time error. (An accuracy-driven reference is
+no reference for this: it shares the mechanism.)
 """
 
 from __future__ import annotations

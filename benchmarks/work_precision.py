@@ -44,7 +44,6 @@ import math  # noqa: E402
 import platform  # noqa: E402
 import pstats  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -124,23 +123,16 @@ def build_time(s: Scenario, repeat: int) -> float:
 
 @contextlib.contextmanager
 def pilot_included():
-    """Runs inside recompute their numerics plan (the pilot pair): the plan cache's memory is
-    cleared and the disk cache points at an empty directory; the elastic matrices stay in
-    the in-process cache (warm)."""
+    """Runs inside recompute their numerics plan (the pilot pair): the plan cache's look-up
+    is bypassed (nothing is read, memory or disk); the elastic matrices stay cached (warm)."""
     from drainage_model.solver import plan_cache
 
-    old_env = os.environ.get("DRAINAGE_CACHE_DIR")
-    with tempfile.TemporaryDirectory(prefix="drainage-bench-") as tmp:
-        os.environ["DRAINAGE_CACHE_DIR"] = tmp
-        plan_cache.clear_memory()
-        try:
-            yield
-        finally:
-            plan_cache.clear_memory()
-            if old_env is None:
-                os.environ.pop("DRAINAGE_CACHE_DIR", None)
-            else:
-                os.environ["DRAINAGE_CACHE_DIR"] = old_env
+    load = plan_cache.load_plan
+    plan_cache.load_plan = lambda key: None
+    try:
+        yield
+    finally:
+        plan_cache.load_plan = load
 
 
 def cold_accuracy_run(s: Scenario, **simulate_options) -> float:

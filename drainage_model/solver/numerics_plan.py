@@ -66,6 +66,13 @@ TIME_ERROR_PER_RTOL = 0.3
 TIME_SHARE = 0.25
 #: Zone grid spacing per Derjaguin radius of the surface forces (:func:`_surface_force_panels`).
 SURFACE_FORCE_RESOLUTION = 8.0
+#: An accuracy-driven run and its companion take at least this many steps over the protocol
+#: (the step is capped at end_time / MIN_STEPS_PER_RUN): with fewer, the time error of a
+#: smooth, slow run is set by a handful of large steps and does not scale with the tolerance,
+#: which the Richardson estimate assumes (benchmarks/estimate_honesty.py: a 32-step run at 2.3
+#: rtol h, its 4 rtol companion's error smaller; measured / estimate 1.57 and 1.55 in 2 of 20
+#: random scenes, 0.85 and 1.07 with the cap).
+MIN_STEPS_PER_RUN = 64
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,6 +93,9 @@ class NumericsPlan:
     #: largest |central deformation| of the finer pilot run (m; None without a pilot): the
     #: screen of the effectively-rigid shortcut (:mod:`.simulation`)
     pilot_deformation: float | None = None
+    #: largest time step of the run and its companion (s; None: unlimited), MIN_STEPS_PER_RUN
+    #: steps over the protocol at least (:data:`MIN_STEPS_PER_RUN`)
+    max_step: float | None = None
 
 
 #: Nodes of :func:`default_grid` when ``numerics.radial_nodes`` is automatic (profiles of the
@@ -247,7 +257,8 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
                         companion_rtol=min(0.1, COMPANION_RTOL_FACTOR * rtol),
                         origin="accuracy", zone_radius=zone, predicted_error=predicted,
                         pilot_wall_time=_time.perf_counter() - wall0,
-                        pilot_deformation=pilot_deformation)
+                        pilot_deformation=pilot_deformation,
+                        max_step=scenario.protocol.end_time / MIN_STEPS_PER_RUN)
 
 
 def refined_plan(plan: NumericsPlan, rtol_explicit: bool = False) -> NumericsPlan:

@@ -16,10 +16,10 @@ the scenario's ``repr`` without its name (exact floats) and, for a recorded traj
 sha256 of the file's bytes (a scenario whose trajectory cannot be read is not cached).
 
 Format: ``np.savez`` without pickle, members ``key`` (the canonical text), ``grid`` and
-``companion`` (float64 nodes) and ``numbers`` (rtol, companion_rtol, zone_radius,
-predicted_error, pilot_deformation; NaN for None) and ``origin``. A file whose members, key,
-dtypes or values do not check out is ignored and overwritten; writes are atomic (temporary
-file + ``os.replace``) and nothing here raises to the caller.
+``companion`` (float64 nodes), ``numbers`` (rtol, companion_rtol, zone_radius,
+predicted_error, pilot_deformation, max_step; NaN for None) and ``origin``. A file whose
+members, key, dtypes or values do not check out is ignored and overwritten; writes are atomic
+(temporary file + ``os.replace``) and nothing here raises to the caller.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from ..physics.radial_grid import RadialGrid
 __all__ = ["FORMAT_VERSION", "clear_memory", "load_plan", "plan_key", "store_plan"]
 
 #: Layout of the entries; bump when the members or the key text change.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 _SUBDIR = "plans"
 _MEMBERS = frozenset({"key", "grid", "companion", "numbers", "origin"})
 _LE_F8 = np.dtype("<f8")
@@ -121,16 +121,16 @@ def load_plan(key: str | None) -> dict | None:
         for name, a in (("grid", grid), ("companion", companion)):
             if a.dtype != _LE_F8 or a.ndim != 1 or a.size < 2 or not np.isfinite(a).all():
                 raise ValueError(f"bad {name}")
-        if numbers.dtype != _LE_F8 or numbers.shape != (5,) or origin != "accuracy":
+        if numbers.dtype != _LE_F8 or numbers.shape != (6,) or origin != "accuracy":
             raise ValueError("bad numbers")
-        rtol, comp_rtol, zone, predicted, deformation = (float(x) for x in numbers)
+        rtol, comp_rtol, zone, predicted, deformation, max_step = (float(x) for x in numbers)
         if not (rtol > 0 and comp_rtol > 0):
             raise ValueError("bad tolerances")
         plan = dict(grid=RadialGrid(np.array(grid, dtype=np.float64)), rtol=rtol,
                     companion=RadialGrid(np.array(companion, dtype=np.float64)),
                     companion_rtol=comp_rtol, origin=origin, zone_radius=_optional(zone),
                     predicted_error=_optional(predicted),
-                    pilot_deformation=_optional(deformation))
+                    pilot_deformation=_optional(deformation), max_step=_optional(max_step))
     except FileNotFoundError:
         return None
     except Exception as exc:  # noqa: BLE001  (a damaged cache must never fail a run)
@@ -141,7 +141,7 @@ def load_plan(key: str | None) -> dict | None:
 
 
 _FIELDS = ("grid", "rtol", "companion", "companion_rtol", "origin", "zone_radius",
-           "predicted_error", "pilot_deformation")
+           "predicted_error", "pilot_deformation", "max_step")
 
 
 def _remember(key: str, plan: dict) -> None:
@@ -161,8 +161,8 @@ def store_plan(key: str | None, plan) -> bool:
         return False
     try:
         numbers = np.array([plan.rtol, plan.companion_rtol, _number(plan.zone_radius),
-                            _number(plan.predicted_error), _number(plan.pilot_deformation)],
-                           dtype=_LE_F8)
+                            _number(plan.predicted_error), _number(plan.pilot_deformation),
+                            _number(plan.max_step)], dtype=_LE_F8)
         write_npz_atomically(_path(directory, key), key=np.array(key),
                              grid=np.asarray(plan.grid.r, dtype=_LE_F8),
                              companion=np.asarray(plan.companion.r, dtype=_LE_F8),

@@ -99,7 +99,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         if stiff is not None:
             stiff.stats["wall_time"] = _time.perf_counter() - wall0  # pilot and bound included
             return stiff
-    sol = DrainageSolver(scenario, grid=plan.grid, rtol=plan.rtol)
+    sol = DrainageSolver(scenario, grid=plan.grid, rtol=plan.rtol, max_step=plan.max_step)
     sol.plan = plan
     setup_time = _time.perf_counter() - wall0
     opts = dict(track_shape=track_shape, min_dimple_depth=min_dimple_depth,
@@ -111,7 +111,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
             res.extra["gap_r"] = sol.grid.r.copy()
         return res
     fine_grid, fine_rtol = sol.grid, sol.rtol
-    comp = _run(scenario, plan.companion, plan.companion_rtol, opts)
+    comp = _run(scenario, plan.companion, plan.companion_rtol, opts, max_step=plan.max_step)
     est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
     refinements = 0
     while (not est.met and plan.origin == "accuracy" and refinements < MAX_REFINEMENTS
@@ -122,8 +122,10 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
             comp = res  # the run just made is the new companion
         else:  # an explicit rtol: the companion needs its own, larger tolerance
             plan = dc.replace(plan, companion_rtol=COMPANION_RTOL_FACTOR * plan.rtol)
-            comp = _run(scenario, plan.companion, plan.companion_rtol, opts)
-        res = _run(scenario, plan.grid, plan.rtol, opts, progress=progress)
+            comp = _run(scenario, plan.companion, plan.companion_rtol, opts,
+                        max_step=plan.max_step)
+        res = _run(scenario, plan.grid, plan.rtol, opts, progress=progress,
+                   max_step=plan.max_step)
         fine_grid, fine_rtol = plan.grid, plan.rtol
         est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
     if keep_gaps:
@@ -154,9 +156,9 @@ def _beyond_film(scenario) -> str:
     return " and ".join(parts)
 
 
-def _run(scenario, grid, rtol, opts, progress=None) -> Result:
+def _run(scenario, grid, rtol, opts, progress=None, max_step=None) -> Result:
     t0 = _time.perf_counter()
-    sol = DrainageSolver(scenario, grid=grid, rtol=rtol)
+    sol = DrainageSolver(scenario, grid=grid, rtol=rtol, max_step=max_step)
     return run_protocol(scenario, sol, wall0=t0, setup_time=_time.perf_counter() - t0,
                         progress=progress, **opts)
 

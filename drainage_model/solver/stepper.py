@@ -179,7 +179,8 @@ class DrainageSolver:
     """Adaptive implicit integrator of the stratified EHD drainage model (see module doc)."""
 
     def __init__(self, scenario, *, grid: RadialGrid | None = None,
-                 elastic_matrix: np.ndarray | None = None, rtol: float | None = None):
+                 elastic_matrix: np.ndarray | None = None, rtol: float | None = None,
+                 max_step: float | None = None):
         """``grid``/``rtol`` override the scenario's numerics; without a ``grid`` the plan of
         :func:`~drainage_model.solver.numerics_plan.plan_numerics` is used (``self.plan``):
         the grid that meets ``numerics.accuracy`` (a pilot pair of cheap runs), or the classic
@@ -193,6 +194,10 @@ class DrainageSolver:
             grid = self.plan.grid
             if rtol is None:
                 rtol = self.plan.rtol
+            if max_step is None:
+                max_step = self.plan.max_step
+        #: largest time step (s): the accuracy plan's floor on the step count, else none
+        self.max_step = math.inf if max_step is None else float(max_step)
         self.grid = grid
         r = self.grid.r
         n = r.size - 1  # pressure unknowns (p_N = 0)
@@ -788,14 +793,15 @@ class DrainageSolver:
             with np.errstate(divide="ignore"):
                 factors = norms ** (-1.0 / np.arange(order, order + 3))
             order += int(np.argmax(factors)) - 1
-            factor = min(MAX_FACTOR, safety * float(np.max(factors)))
+            factor = min(MAX_FACTOR, safety * float(np.max(factors)),
+                         self.max_step / self._h_abs)
             self._order = order
             self._h_abs *= factor
             bt.change_differences(D, order, factor)
             self._n_equal = 0
         elif clipped_from is not None and clipped_from > h_abs:
             # the step was shortened only to land on t_bound: resume the natural size
-            factor = min(clipped_from / h_abs, MAX_FACTOR)
+            factor = min(clipped_from / h_abs, MAX_FACTOR, self.max_step / h_abs)
             self._h_abs *= factor
             bt.change_differences(D, order, factor)
             self._n_equal = 0

@@ -260,8 +260,9 @@ class _Pass:
     step (from the step callback) and, optionally, the pressure at given times."""
 
     def __init__(self, case: Case, scenario: Scenario, K: np.ndarray, grid, wall0: float,
-                 wall_limit: float, rtol: float | None = None):
-        self.solver = DrainageSolver(scenario, grid=grid, elastic_matrix=K, rtol=rtol)
+                 wall_limit: float, rtol: float | None = None, max_step: float | None = None):
+        self.solver = DrainageSolver(scenario, grid=grid, elastic_matrix=K, rtol=rtol,
+                                     max_step=max_step)
         self.case = case
         self.wall0 = wall0
         self.wall_limit = wall_limit
@@ -308,14 +309,14 @@ def run_case(case: Case, *, wall_limit: float = 30.0, check_volume: bool = True,
     from drainage_model.solver.stepper import default_grid
 
     wall0 = time.perf_counter()
-    rtol = case.rtol
+    rtol, max_step = case.rtol, None
     try:
         scenario = case.scenario()
         if case.accuracy_hat is None:
             grid = default_grid(scenario)
         else:  # the accuracy-driven plan (pilot pair): its grid and rtol
             plan = plan_numerics(scenario, DrainageSolver)
-            grid, rtol = plan.grid, plan.rtol
+            grid, rtol, max_step = plan.grid, plan.rtol, plan.max_step
         K = elastic_matrix_for(scenario, grid)
     except ParameterError as exc:
         return Outcome(case, "refused", str(exc), wall=time.perf_counter() - wall0,
@@ -325,7 +326,7 @@ def run_case(case: Case, *, wall_limit: float = 30.0, check_volume: bool = True,
     h0, hs = case.h0, scenario.fluid.shifted_plane
     force_scale = case.eta * abs(case.V) * case.R**2 / h0
     out = Outcome(case, "ok", nodes=grid.n_nodes, rtol=float(rtol))
-    first = _Pass(case, scenario, K, grid, wall0, wall_limit, rtol)
+    first = _Pass(case, scenario, K, grid, wall0, wall_limit, rtol, max_step)
     sol = first.solver
     algebraic = sol.algebraic
     status = "ok"
@@ -361,7 +362,7 @@ def run_case(case: Case, *, wall_limit: float = 30.0, check_volume: bool = True,
                     a, b = ts[:-1], ts[1:]
                     pts = (0.5 * (a + b)[:, None] + 0.5 * (b - a)[:, None] * _GAUSS_X[None, :])
                     t_eval.append(pts.ravel())
-                second = _Pass(case, scenario, K, grid, wall0, 2 * wall_limit, rtol)
+                second = _Pass(case, scenario, K, grid, wall0, 2 * wall_limit, rtol, max_step)
                 seg_flux: list[float] = []
 
                 def on_segment(j, ts, P):
