@@ -505,7 +505,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
 
     The local workers are started with SIGINT blocked (:func:`_sigint_blocked`): Ctrl-C
     interrupts this process only, which then closes the cluster quietly (worker logs below
-    ERROR, and after an error or interrupt all ``distributed`` logs of this process, are
+    CRITICAL, and after an error or interrupt all ``distributed`` logs of this process, are
     silenced)."""
     import logging
 
@@ -527,9 +527,13 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
             with _sigint_blocked(), dask.config.set(LOCAL_CLUSTER_CONFIG):
                 # ":0", not None: None still binds the scheduler's HTTP server to :8787 and
                 # warns on stderr when another Dask cluster (a notebook's) holds that port
+                # worker logs at CRITICAL only: a failed case reaches the client as its
+                # task's exception (the status column), and a worker's ERROR lines are the
+                # heartbeats of a cluster shutting down after Ctrl-C ("CommClosedError ...
+                # heartbeat_worker", a race with the scheduler's close: 1 CI run in 6)
                 cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                        dashboard_address=":0", env=env,
-                                       silence_logs=logging.ERROR)
+                                       silence_logs=logging.CRITICAL)
                 stack.enter_context(cluster)
                 stack.push(_silence_on_error)
             client = stack.enter_context(Client(cluster))
