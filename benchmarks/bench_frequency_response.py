@@ -28,14 +28,19 @@ import argparse  # noqa: E402
 import dataclasses as dc  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import scipy.linalg  # noqa: E402,F401  (load scipy's BLAS before limiting it)
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 threadpool_limits(limits=1, user_api="blas")
 
-from drainage_model.physics import elastic_cache as ec  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from work_precision import caches_off  # noqa: E402
+
 from drainage_model.scenario.parameters import Scenario  # noqa: E402
 from drainage_model.solver.frequency_response import linear_response  # noqa: E402
 
@@ -83,21 +88,11 @@ def best_of(fn, repeat: int) -> float:
 
 
 def cold_time(fn) -> float:
-    old_env = os.environ.get("DRAINAGE_CACHE_DIR")
-    limit = ec.cache_info().max_bytes
-    os.environ["DRAINAGE_CACHE_DIR"] = "off"
-    ec.clear_cache()
-    ec.set_cache_limit(0)
-    try:
+    """Wall time of ``fn()`` with nothing cached (work_precision.caches_off)."""
+    with caches_off():
         t0 = time.perf_counter()
         fn()
         return time.perf_counter() - t0
-    finally:
-        ec.set_cache_limit(limit)
-        if old_env is None:
-            os.environ.pop("DRAINAGE_CACHE_DIR", None)
-        else:
-            os.environ["DRAINAGE_CACHE_DIR"] = old_env
 
 
 def main(argv=None) -> None:

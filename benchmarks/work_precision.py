@@ -135,26 +135,35 @@ def pilot_included():
         plan_cache.load_plan = load
 
 
-def cold_accuracy_run(s: Scenario, **simulate_options) -> float:
-    """Wall time of one ``simulate`` with both elastic-matrix caches and the plan cache off
-    (the pilot pair runs, for accuracy-driven numerics)."""
+@contextlib.contextmanager
+def caches_off():
+    """Nothing cached inside: the elastic matrices (in-process LRU and disk) and the numerics
+    plans are built anew; the settings are restored afterwards."""
     from drainage_model.solver import plan_cache
 
     old_env = os.environ.get("DRAINAGE_CACHE_DIR")
     os.environ["DRAINAGE_CACHE_DIR"] = "off"
     plan_cache.clear_memory()
+    ec.clear_cache()
     limit = ec.cache_info().max_bytes
     ec.set_cache_limit(0)
     try:
-        t0 = time.perf_counter()
-        simulate(s, **simulate_options)
-        return time.perf_counter() - t0
+        yield
     finally:
         ec.set_cache_limit(limit)
         if old_env is None:
             os.environ.pop("DRAINAGE_CACHE_DIR", None)
         else:
             os.environ["DRAINAGE_CACHE_DIR"] = old_env
+
+
+def cold_accuracy_run(s: Scenario, **simulate_options) -> float:
+    """Wall time of one ``simulate`` with both elastic-matrix caches and the plan cache off
+    (the pilot pair runs, for accuracy-driven numerics)."""
+    with caches_off():
+        t0 = time.perf_counter()
+        simulate(s, **simulate_options)
+        return time.perf_counter() - t0
 
 
 def run_ndf(s: Scenario):
