@@ -20,8 +20,8 @@ time-integration error remains: max |Delta h(r=0)| (nm) and max |Delta F| / max 
 
 What each side gets (no physics is re-derived here; IDA calls the solver's own operators):
 
-* IDA: residual ``F(t, p, p') = C p' - f(t, p)`` (``DrainageSolver._rhs``), user Jacobian
-  ``dF/dp + cj dF/dp' = cj C - J`` (``DrainageSolver._jacobian``), dense direct linear solver
+* IDA: residual ``F(t, p, p') = C p' - f(t, p)`` (``DrainageModel.rhs``), user Jacobian
+  ``dF/dp + cj dF/dp' = cj C - J`` (``DrainageModel.jacobian``), dense direct linear solver
   (``dense``: SUNDIALS' own LU; ``lapackdense``: LAPACK getrf from the bundled OpenBLAS), max
   order 5, the contact event ``min h = contact_gap`` as a terminal root (our solver's
   ``on_contact = "stop"``). Timed: IDA construction and ``solve``. Steps are counted in a
@@ -130,7 +130,7 @@ def series_ours(res, t_grid: np.ndarray):
 def consistent_yp0(sol: DrainageSolver, t0: float, p0: np.ndarray) -> np.ndarray:
     """p'(t0) with C p' = f and, on the left null space N of C, N^T (J p' + f_t) = 0."""
     C = sol.C
-    f = sol._rhs(t0, p0)
+    f = sol.model.rhs(t0, p0)
     U, s, Vt = np.linalg.svd(C)
     r = int(np.sum(s > s[0] * C.shape[0] * np.finfo(float).eps))
     if r == C.shape[0]:
@@ -138,9 +138,9 @@ def consistent_yp0(sol: DrainageSolver, t0: float, p0: np.ndarray) -> np.ndarray
     N = U[:, r:]            # left null space: N^T C = 0 (algebraic constraints N^T f = 0)
     Z = Vt[r:].T            # right null space: C Z = 0
     yp_part = Vt[:r].T @ ((U[:, :r].T @ f) / s[:r])        # C^+ f
-    J = sol._jacobian(t0, p0)
+    J = sol.model.jacobian(t0, p0)
     tau = 1e-6 * (sol.h0 + sol.hs) / max(abs(sol.drive_velocity), 1e-30)
-    f_t = (sol._rhs(t0 + tau, p0) - sol._rhs(t0 - tau, p0)) / (2 * tau)
+    f_t = (sol.model.rhs(t0 + tau, p0) - sol.model.rhs(t0 - tau, p0)) / (2 * tau)
     z = np.linalg.solve(N.T @ J @ Z, -N.T @ (f_t + J @ yp_part))
     return yp_part + Z @ z
 
@@ -153,10 +153,10 @@ class IDAProblem:
         self.C = np.ascontiguousarray(sol.C)
 
     def resfn(self, t, y, yp, res):
-        res[:] = self.C @ yp - self.sol._rhs(t, y)
+        res[:] = self.C @ yp - self.sol.model.rhs(t, y)
 
     def jacfn(self, t, y, yp, res, cj, JJ):
-        JJ[:, :] = cj * self.C - self.sol._jacobian(t, y)
+        JJ[:, :] = cj * self.C - self.sol.model.jacobian(t, y)
 
     def eventsfn(self, t, y, yp, events):
         events[0] = np.min(self.sol.gap(t, y)) - self.sol.contact_gap
@@ -305,8 +305,8 @@ def main(argv=None) -> None:
         prob = IDAProblem(base)
         p0 = np.zeros(base.n)
         yp0 = consistent_yp0(base, 0.0, p0)
-        res0 = float(np.max(np.abs(base.C @ yp0 - base._rhs(0.0, p0))) /
-                     np.max(np.abs(base._rhs(0.0, p0))))
+        res0 = float(np.max(np.abs(base.C @ yp0 - base.model.rhs(0.0, p0))) /
+                     np.max(np.abs(base.model.rhs(0.0, p0))))
         rank = int(np.linalg.matrix_rank(base.C))
         notes.append(f"{name}: rank C = {rank}/{base.n}, exact p'(0) residual "
                      f"|C p' - f|/|f| = {res0:.1e}; "

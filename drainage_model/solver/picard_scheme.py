@@ -67,7 +67,8 @@ by halving ``dt_hat``.
 Use :func:`simulate_picard` (same :class:`~drainage_model.solver.result.Result` as
 :func:`~drainage_model.solver.simulation.simulate`: same output times, profiles, contact handling;
 ``stats`` has ``steps``, ``iterations``, ``max_step_iterations``, ``unconverged_steps``, ...),
-or drive :class:`PicardSolver` (a ``DrainageSolver`` whose ``integrate`` is this scheme) with
+or drive :class:`PicardSolver` (the drainage model of the NDF solver with this scheme's
+``integrate``) with
 ``simulate(scenario, solver=PicardSolver(scenario))``.
 """
 
@@ -82,8 +83,10 @@ from scipy.linalg.lapack import dgtsv as _gtsv
 
 from ..physics.elastic_operator import elastic_matrix_for
 from ..physics.radial_grid import uniform_grid
+from .errors import DrainageSolverError
+from .film_model import DrainageModel
 from .protocol_run import run_protocol
-from .stepper import DrainageSolver, DrainageSolverError
+from .solver_base import SolverBase
 
 __all__ = ["PicardSolver", "simulate_picard", "PAPER_NODES", "PAPER_DT_HAT", "PAPER_TOL"]
 
@@ -94,9 +97,10 @@ _QUIET_ITERATIONS = 50  # lab code: relax the damping after 50 quiet iterations
 _DAMP = 0.9  # lab code: ratio <- ratio + 0.1 (1 - ratio), i.e. omega <- 0.9 omega
 
 
-class PicardSolver(DrainageSolver):
-    """Fixed-step backward Euler + fixed-point iteration (see module doc) behind the
-    ``DrainageSolver`` interface that :func:`~drainage_model.solver.simulation.simulate` drives."""
+class PicardSolver(SolverBase):
+    """Fixed-step backward Euler + fixed-point iteration (see module doc) on the drainage
+    model, behind the solver interface that :func:`~drainage_model.solver.simulation.simulate`
+    drives."""
 
     def __init__(self, scenario, *, n_nodes: int = PAPER_NODES, dt_hat: float = PAPER_DT_HAT,
                  tol: float = PAPER_TOL, max_iter: int = 10000,
@@ -107,9 +111,10 @@ class PicardSolver(DrainageSolver):
         if elastic_matrix is None:
             elastic_matrix = elastic_matrix_for(scenario, grid)
         pr = scenario.protocol
-        # the base class provides the discrete model (grid, K, W, C_full, lub, gap, the motor
-        # program, contact gap, outputs_at, profile_at); this scheme adds its own stepping
-        super().__init__(scenario, grid=grid, elastic_matrix=elastic_matrix)
+        # the model is the discrete model of the NDF solver (grid, K, W, C_full, lub, gap, the
+        # motor program); the base class gives its outputs and contact events; this scheme
+        # adds its own stepping
+        super().__init__(DrainageModel(scenario, grid, elastic_matrix))
         if isinstance(relaxation, str):
             if relaxation not in ("adaptive", "coupled"):
                 raise ValueError(f"relaxation = {relaxation!r}: use 'adaptive', 'coupled' "
@@ -126,7 +131,7 @@ class PicardSolver(DrainageSolver):
             raise ValueError(f"initial_mix = {initial_mix!r} must be in (0, 1]")
         if not dt_hat > 0:
             raise ValueError(f"dt_hat = {dt_hat!r} must be > 0")
-        V = abs(self._V)
+        V = abs(self.drive_velocity)
         tau = self.h0 / V if V > 0 else pr.end_time / 1000.0 / dt_hat
         self.dt = float(dt_hat) * tau
         self.dt_hat = float(dt_hat)
@@ -138,9 +143,10 @@ class PicardSolver(DrainageSolver):
         # from rest: p = 0, except a rigid wall on an infinitely stiff spring, whose pressure
         # follows the motor instantly (L(h) p = -A V)
         self._p = np.zeros(self.n)
-        if scenario.coating.model == "rigid" and self.inv_k == 0.0 and self._V != 0.0:
-            self._p = self._reynolds_with_spring(self.gap(0.0, self._p), -self.A * self._V,
-                                                 self.dt)
+        v = self.drive_velocity
+        if scenario.coating.model == "rigid" and self.inv_k == 0.0 and v != 0.0:
+            self._p = self._reynolds_with_spring(self.gap(0.0, self._p), -self.A * v, self.dt)
+        self._last = None  # (t_old, t_new, p_old, p_new) of the last step
         self._p_prev = None  # p^{n-1} and the step that led to p^n (extrapolated guess)
         self._dt_prev = None
         self.stats = dict(steps=0, rejected_steps=0, iterations=0, max_step_iterations=0,
@@ -159,7 +165,7 @@ class PicardSolver(DrainageSolver):
         return self._p.copy()
 
     def _discontinuity(self, jump: float) -> None:
-        """A drive change (the base class keeps the motor program): do not extrapolate the
+        """A drive change (the model's drive keeps the motor program): do not extrapolate the
         iteration's first guess across it."""
         self._p_prev = None
 

@@ -23,6 +23,7 @@ from drainage_model.scenario.parameters import (
     Numerics,
     Protocol,
 )
+from drainage_model.solver.film_model import DrainageModel
 from drainage_model.solver.stepper import DrainageSolver
 
 # a 1 mm steel ball in water-like oil: 6 pi eta R^2 = 1.885e-8 kg/s
@@ -147,7 +148,7 @@ def test_mass_zero_is_todays_massless_sphere():
     assert not sol.free and sol.n_y == sol.n
 
 
-class _DryHertzSolver(DrainageSolver):
+class _DryHertzModel(DrainageModel):
     """The free sphere's equation of motion with the film force replaced by the dry Hertz
     force ``(4/3) E* R^(1/2) d^(3/2)``, ``d = Y - h0 > 0`` the indentation (the film rows stay,
     at a negligible viscosity and a shifted plane that keeps them open): a test of the
@@ -155,12 +156,12 @@ class _DryHertzSolver(DrainageSolver):
 
     E_STAR = 1e6 / 0.75
 
-    def _sphere_force(self, t, y):
+    def sphere_force(self, t, y):
         d = max(float(y[self.n]) - self.h0, 0.0)
         return -4.0 / 3.0 * self.E_STAR * math.sqrt(self.scenario.geometry.sphere_radius) * d**1.5
 
-    def _jacobian(self, t, p):
-        J = super()._jacobian(t, p)
+    def jacobian(self, t, p):
+        J = super().jacobian(t, p)
         n = self.n
         d = max(float(p[n]) - self.h0, 0.0)
         J[n + 1, :n] = 0.0
@@ -171,7 +172,7 @@ class _DryHertzSolver(DrainageSolver):
 def test_dry_hertz_impact_constants_and_the_integrators_own_dissipation():
     r, v0 = 0.05, 3.673469e-3
     m = 4 / 3 * math.pi * r**3 * 980.0
-    hz = sfr.hertz_impact(m, v0, r, _DryHertzSolver.E_STAR)
+    hz = sfr.hertz_impact(m, v0, r, _DryHertzModel.E_STAR)
     assert sfr.HERTZ_CONTACT_TIME_CONSTANT == pytest.approx(2.943275, abs=5e-7)
     h0 = 2e-6
     e = []
@@ -183,7 +184,7 @@ def test_dry_hertz_impact_constants_and_the_integrators_own_dissipation():
                                           initial_velocity=v0),
                       protocol=Protocol(drive_velocity=0.0, end_time=0.06, output_interval=1e-3),
                       numerics=Numerics(radial_nodes=40, rtol=rtol, on_contact="continue"))
-        sol = _DryHertzSolver(sc)
+        sol = DrainageSolver(sc, model_type=_DryHertzModel)
         sol.advance_to(0.06)
         rb = sol.rebound.result()
         # apparent contact (D < 0) is the Hertz contact; the start at h0 adds h0/v0 each way

@@ -29,6 +29,7 @@ from drainage_model.scenario.toml_io import (
     scenario_from_flat,
     scenario_to_dict,
 )
+from drainage_model.solver.film_model import DrainageModel
 from drainage_model.solver.simulation import simulate
 from drainage_model.solver.stepper import DrainageSolver
 
@@ -204,28 +205,34 @@ def test_tau_to_infinity_is_glassy_or_rigid():
 
 
 # ------------------------------------------------------------------------- creep
-class CreepHarness(DrainageSolver):
+class CreepModel(DrainageModel):
     """The layer alone under a constant stress ``p0`` applied at t = 0 (no film): the gap
     rows' right-hand side is the creep rate of that load, ``K sum_k (j_k/lambda_k)(p0 -
     q_k)``, so the stress stays p0 and the q_k integrate lambda q' + q = p0 through the
     solver's own predictor, corrector (with q eliminated), error control and dense output.
     Its Newton matrix is the exact one, ``G_eff + c K sum_k (j_k/lambda_k) beta_k``."""
 
-    def __init__(self, scenario, p0, **kw):
-        super().__init__(scenario, **kw)
+    def __init__(self, scenario, grid, elastic_matrix, counters, *, p0):
+        super().__init__(scenario, grid, elastic_matrix, counters)
         self.p0 = p0
-        self._D[0, :self.n] = p0
 
-    def _ve_rhs(self, t, y, h):
-        return self.K[:self.n] @ (self._ve.rate @ (self.p0[None, :] - self._q(y)))
+    def newton_rhs(self, t, y, h):
+        return self.K[:self.n] @ (self.layer.chain.rate @ (self.p0[None, :] - self.layer.q(y)))
 
-    def _ve_jacobian_parts(self, t, p):
+    def newton_jacobian(self, t, p):
         return np.zeros((6, self.n))
 
-    def _ve_iteration_matrix(self, c):
-        ve = self._ve
+    def iteration_matrix(self, c, J):
+        ve = self.layer.chain
         s = ve.compliance(c) + c * float(ve.rate @ ve.beta(c))
         return s * self.K[:self.n]
+
+
+def creep_harness(scenario, p0, **kw) -> DrainageSolver:
+    """The NDF solver on :class:`CreepModel`, starting from the stress ``p0``."""
+    sol = DrainageSolver(scenario, model_type=lambda *a: CreepModel(*a, p0=p0), **kw)
+    sol.integrator.D[0, :sol.n] = p0
+    return sol
 
 
 @pytest.mark.parametrize("model", ["half_space", "layered"])
@@ -245,7 +252,7 @@ def test_constant_stress_creep_is_exact(model, rheology):
     r = grid.r[:-1]
     a = 150e-6
     p0 = 2e4 * np.where(r < a, 1 - (r / a) ** 2, 0.0) ** 1.5  # Hertz-like, 20 kPa
-    sol = CreepHarness(sc, p0, grid=grid, rtol=1e-8)
+    sol = creep_harness(sc, p0, grid=grid, rtol=1e-8)
     nu = sc.coating.poisson_ratio
     unit = dc.replace(sc, coating=dc.replace(
         sc.coating, rheology="elastic", youngs_modulus=1 - nu**2, retardation_time=0.0,
@@ -346,7 +353,7 @@ def test_layer_energy_identity(rheology):
     ys = np.vstack((np.zeros(sol.n_state), ys))
     power = np.array([sol.layer_power(y) for y in ys])
     diss = np.array([sol.layer_dissipation(y) for y in ys])
-    stored = np.array([sol.layer_energy(y) - 0.5 * sol._ve.j0 * float(
+    stored = np.array([sol.layer_energy(y) - 0.5 * sol.model.layer.chain.j0 * float(
         (sol.W * y[:sol.n]) @ (sol.K[:sol.n] @ y[:sol.n])) for y in ys])  # branches only
     work = _simpson(t, power)
     dissipated = _simpson(t, diss)
@@ -364,7 +371,7 @@ def test_state_round_trip_is_bit_identical(rheology):
     a = DrainageSolver(sc)
     a.advance_to(40.0)
     state = a.get_state()
-    assert state["D"].shape[1] == a.n_state == a.n_y + a._ve.m * a.n
+    assert state["D"].shape[1] == a.n_state == a.n_y + a.model.layer.chain.m * a.n
     a.advance_to(90.0)
     b = DrainageSolver(sc)
     b.set_state({k: v.copy() for k, v in state.items()})
@@ -375,7 +382,7 @@ def test_state_round_trip_is_bit_identical(rheology):
 
 def test_elastic_solver_has_no_chain():
     sol = DrainageSolver(fixed(nodes=60))
-    assert sol._ve is None and sol.n_state == sol.n_y
+    assert sol.model.layer is None and sol.n_state == sol.n_y
     assert "ve_J" not in sol.get_state()
 
 
