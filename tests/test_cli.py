@@ -232,14 +232,7 @@ def test_help_lists_the_commands():
 
 
 # ---------------------------------------------------------------- end to end (real solver)
-def _simulation_module():
-    # Skip ONLY while drainage_model.solver.simulation does not import (the solver core is being
-    # written at the same time as the CLI). The lead removes this skip once it lands.
-    return pytest.importorskip("drainage_model.solver.simulation")
-
-
 def test_end_to_end_rigid_run_writes_csv(tmp_path):
-    _simulation_module()
     scenario = tmp_path / "rigid.toml"
     scenario.write_text(textwrap.dedent("""
         name = "rigid_e2e"
@@ -266,7 +259,6 @@ def test_end_to_end_rigid_run_writes_csv(tmp_path):
 
 
 def test_end_to_end_default_layered_scenario_short(tmp_path, capsys):
-    _simulation_module()
     path = tmp_path / "short.toml"
     path.write_text(textwrap.dedent("""
         [protocol]
@@ -444,7 +436,6 @@ def test_wimple_summary_names_both_radii(fake_result):
 
 
 def test_profiles_after_contact_warn_on_stderr(tmp_path, capsys):
-    _simulation_module()
     path = tmp_path / "rigid.toml"
     path.write_text(textwrap.dedent(RIGID_CONTACT), encoding="utf-8")
     assert cli.main(["run", str(path), "-o", str(tmp_path / "out")]) == 0
@@ -457,7 +448,6 @@ def test_profiles_after_contact_warn_on_stderr(tmp_path, capsys):
 
 def test_contact_summary_prints_no_negative_gap(tmp_path, capsys):
     """Before: 'minimum gap -6.353e-13 nm' (k = inf, the contact root a rounding below 0)."""
-    _simulation_module()
     path = tmp_path / "closing.toml"
     path.write_text(textwrap.dedent("""
         [fluid]
@@ -486,7 +476,6 @@ def test_contact_summary_prints_no_negative_gap(tmp_path, capsys):
 
 
 def test_default_run_keeps_its_profile_and_names_the_wimple_radii(capsys):
-    _simulation_module()
     assert cli.main(["run"]) == 0
     out, err = capsys.readouterr()
     assert err == ""

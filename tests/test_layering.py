@@ -65,7 +65,25 @@ def imported_modules(path: Path, package_dir: Path) -> set[str]:
                 sub = f"{mod}.{alias.name}"
                 if (package_dir.parent / Path(*sub.split("."))).with_suffix(".py").is_file():
                     found.add(sub)
+    if name == top:
+        found.update(lazy_exports(path, top))
     found.discard(name)
+    return found
+
+
+def lazy_exports(path: Path, top: str) -> set[str]:
+    """Modules named in the package root's lazy export table ``_EXPORTS`` (name -> module,
+    imported by the root's ``__getattr__`` on first use): imports of the facade too."""
+    found: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Assign) and any(
+                isinstance(t, ast.Name) and t.id == "_EXPORTS" for t in node.targets):
+            for c in ast.walk(node.value):
+                if isinstance(c, ast.Constant) and isinstance(c.value, str):
+                    if c.value.startswith("."):
+                        found.add(top + c.value)
+                    elif c.value.split(".")[0] == top:
+                        found.add(c.value)
     return found
 
 
@@ -143,6 +161,12 @@ def test_lower_layers_never_import_upper_ones():
     assert layering_violations(import_graph(PACKAGE)) == []
 
 
+def test_the_facade_lazy_export_table_is_read():
+    exported = lazy_exports(PACKAGE / "__init__.py", PACKAGE.name)
+    assert {"drainage_model.solver.stepper", "drainage_model.scenario.parameters"} <= exported
+    assert exported <= import_graph(PACKAGE)["drainage_model"]
+
+
 def test_no_import_cycles():
     assert import_cycles(import_graph(PACKAGE)) == []
 
@@ -193,6 +217,8 @@ def test_checker_finds_an_upward_import_and_a_cycle(tmp_path):
         "science/__init__.py": "",
         "science/plots.py": "from drainage_model import go\n",  # facade from below
     })
+    (pkg / "__init__.py").write_text(  # the facade's lazy table exports from cosim
+        'from .solver.run import go\n_EXPORTS = {**dict.fromkeys(("F",), ".cosim")}\n')
     graph = import_graph(pkg)
     assert graph["drainage_model.solver.run"] == {"drainage_model.scenario.params",
                                                   "drainage_model.solver",
@@ -203,6 +229,7 @@ def test_checker_finds_an_upward_import_and_a_cycle(tmp_path):
     assert any("drainage_model.cosim.fmu (cosim) imports drainage_model.science" in b
                for b in bad)
     assert any("drainage_model.science.plots imports the package facade" in b for b in bad)
+    assert "drainage_model (<root>) imports drainage_model.cosim (cosim)" in bad
     # run <-> loop, and params -> run -> params through the deferred upward import
     assert import_cycles(graph) == [["drainage_model.scenario.params",
                                      "drainage_model.solver.loop", "drainage_model.solver.run"]]
