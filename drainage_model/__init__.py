@@ -8,7 +8,7 @@ a motor. SI units inside.
 Entry points: :func:`load_scenario`, :func:`simulate` (returns a :class:`Result`), and the
 stepping object :class:`DrainageSolver` for adapters (FMUs, co-simulation masters).
 
-The re-exports are lazy (PEP 562 ``__getattr__``, issue 12): ``import drainage_model`` -- which
+The re-exports are lazy (PEP 562 ``__getattr__``): ``import drainage_model`` -- which
 every ``drainage`` command and every ``drainage_model.*`` import runs first -- costs no scipy,
 and ``from drainage_model import simulate`` imports the solver only then.
 """
@@ -69,4 +69,29 @@ __all__ = [
     "ParameterError", "Profile", "Protocol", "Result", "Scenario", "ScenarioFileError",
     "dynamic_response", "linear_response", "load_scenario", "scenario_from_dict", "simulate",
 ]
-__version__ = "0.1.0"
+
+
+def _version() -> str:
+    """The version has one source, ``pyproject.toml``: the installed distribution's metadata,
+    or, in a source tree that is not installed, the file itself ("0+unknown" for a copy of the
+    package with neither, e.g. one bundled into an FMU)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("drainage-model")
+    except metadata.PackageNotFoundError:
+        pass
+    from pathlib import Path
+
+    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+    if pyproject.is_file():
+        try:
+            import tomllib
+        except ModuleNotFoundError:  # Python < 3.11
+            import tomli as tomllib
+        with pyproject.open("rb") as f:
+            return str(tomllib.load(f)["project"]["version"])
+    return "0+unknown"
+
+
+__version__ = _version()

@@ -100,3 +100,13 @@ def test_examples_refuses_to_overwrite_an_edited_file(tmp_path, capsys):
     assert (out / "fig4b.toml").read_text() == "# edited\n"
     assert main(["examples", "-o", str(out), "--force", "-q"]) == 0
     assert (out / "fig4b.toml").read_bytes() == (ROOT / "examples" / "fig4b.toml").read_bytes()
+
+
+def test_the_version_has_one_source():
+    """``drainage_model.__version__`` is pyproject's version (through the installed metadata,
+    or the file in an uninstalled tree), and no module spells a version of its own."""
+    import drainage_model
+
+    assert drainage_model.__version__ == PYPROJECT["project"]["version"]
+    init = (ROOT / "drainage_model" / "__init__.py").read_text(encoding="utf-8")
+    assert f'"{PYPROJECT["project"]["version"]}"' not in init

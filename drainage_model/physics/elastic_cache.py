@@ -1,4 +1,4 @@
-"""In-process LRU cache of dense elastic influence matrices (issue 5: pay only once per grid).
+"""In-process LRU cache of dense elastic influence matrices (pay only once per grid).
 
 Building ``K`` (:func:`~drainage_model.physics.elastic_matrix.build_influence_matrix`) dominates the
 set-up of a run: the ring-kernel quadrature of the half-space part and, for a layered coating,
@@ -30,7 +30,7 @@ environment variable ``DRAINAGE_ELASTIC_CACHE_MB``; 0 disables caching). One 800
 is 5.1 MB. Returned arrays are read-only (``flags.writeable = False``): the solver applies
 ``K`` forward only and never modifies it. Thread-safe (one lock; a miss builds outside it).
 
-Disk (issue 12): below this LRU sits a per-machine disk cache of the same ``S``
+Disk: below this LRU sits a per-machine disk cache of the same ``S``
 (:mod:`~drainage_model.physics.elastic_disk_cache`: user cache directory, ``DRAINAGE_CACHE_DIR``
 to move it, ``=off`` to disable). An in-process miss tries the disk before building, and a
 build is written to disk; a disk hit counts as an in-process miss and a ``disk_hit`` (so the

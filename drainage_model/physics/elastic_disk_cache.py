@@ -1,8 +1,8 @@
 """On-disk cache of unit-modulus elastic matrices: built once per machine, not per process.
 
-Issue 12 (cold start): every new process -- a ``drainage run``, a Dask worker, an FMU instance --
-used to rebuild the dense influence matrix (0.06-0.6 s). This module stores the unit-modulus
-matrix ``S = K E*`` of :mod:`~drainage_model.physics.elastic_cache` in the user's cache
+Cold start: without it every new process -- a ``drainage run``, a Dask worker, an FMU
+instance -- would rebuild the dense influence matrix (0.06-0.6 s). This module stores the
+unit-modulus matrix ``S = K E*`` of :mod:`~drainage_model.physics.elastic_cache` in the user's cache
 directory; the in-process LRU consults it on a miss and fills it after a build.
 
 Location
@@ -12,6 +12,11 @@ Location
     ``%LOCALAPPDATA%`` on Windows. ``DRAINAGE_CACHE_DIR`` set to ``off``, ``0``, ``no``, ``false``
     or ``none`` (any case) disables the disk cache (nothing is read or written); an empty value
     counts as unset. The variable is read at every look-up, so it can change within a process.
+    The numerics plans (:mod:`drainage_model.solver.plan_cache`) use the same rule
+    (:func:`cache_dir`), in ``plans/``. Not ``platformdirs``: this module is imported inside
+    the FMUs, which run in the importing tool's Python, so every runtime dependency must be
+    installed in every FMU host; the three conventions are the few lines of
+    ``_user_cache_root``, tested for each platform.
 
 Key
     The file name is the sha256 of a canonical text naming everything ``S`` depends on: the

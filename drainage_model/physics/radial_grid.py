@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .root_finding import brentq  # not scipy.optimize: 0.1 s of import (issue 12)
+from .root_finding import brentq  # not scipy.optimize: 0.1 s of import
 
 
 @dataclass(frozen=True, eq=False)

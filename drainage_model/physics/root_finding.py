@@ -1,6 +1,6 @@
 """Bracketed scalar root finding (Brent's method) without importing ``scipy.optimize``.
 
-Issue 12 (cold start): every run solves one scalar equation for its stretched radial grid
+Cold start: every run solves one scalar equation for its stretched radial grid
 (:func:`~drainage_model.physics.radial_grid.stretched_grid`) and, at contact, one for the
 contact time (:mod:`drainage_model.solver.stepper`). ``scipy.optimize`` costs ~0.1 s to import
 -- more than half the integration of the default scenario -- for one call of ``brentq``.

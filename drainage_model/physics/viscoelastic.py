@@ -1,6 +1,6 @@
 """Linear viscoelastic coatings: the creep (Kelvin-chain) form the solver integrates.
 
-Model (issue 16). For a time-independent Poisson ratio the layer's response separates (the
+Model. For a time-independent Poisson ratio the layer's response separates (the
 correspondence principle: exact for constant nu, in particular for nu = 1/2):
 
 .. math::  w(r, t) = K_1 \\int_{-\\infty}^t J(t - t')\\, \\partial_{t'} \\sigma(r, t')\\, dt',

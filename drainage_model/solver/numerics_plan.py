@@ -1,4 +1,4 @@
-"""How a run's grid and time tolerance are chosen from ``numerics.accuracy`` (issue 12).
+"""How a run's grid and time tolerance are chosen from ``numerics.accuracy``.
 
 The target is the largest error of h(r, t) over the contact zone (h <= min h + 500 nm) at
 every output and profile time, space and time together. The error behaves as

@@ -75,7 +75,7 @@ C_HS_ACCEL = 27.0 * math.sqrt(2.0) * math.pi**3 / 16.0  # 73.99603
 U0_HS = 3.0 * math.pi / math.sqrt(2.0)  # 6.6643
 _ODE_RTOL = 1e-12
 #: Tolerance of the first-order sensitivity ODE: the terms are estimates used with SAFETY = 2,
-#: so 1e-7 of them is plenty (was 1e-9: 2.5x the cost for digits no decision uses).
+#: so 1e-7 of them is plenty (1e-9 costs 2.5x for digits no decision uses).
 _SENSITIVITY_RTOL = 1e-7
 
 _T64, _W64 = _leg.leggauss(64)

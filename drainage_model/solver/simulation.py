@@ -2,7 +2,7 @@
 scheme, or the rigid scalar shortcut), meets ``numerics.accuracy`` and returns a
 :class:`~drainage_model.solver.result.Result` with its own error estimate.
 
-Accuracy (issue 12): the grid and time tolerance come from
+Accuracy: the grid and time tolerance come from
 :func:`~drainage_model.solver.numerics_plan.plan_numerics`; a companion run on the nested grid
 of every second node at four times the tolerance gives the Richardson estimate of the whole
 error, space and time (:mod:`.error_estimate`). When an automatic plan misses the target, the
