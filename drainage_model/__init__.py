@@ -51,6 +51,10 @@ _EXPORTS = {
 
 def __getattr__(name: str) -> Any:
     """Import a re-exported name on first use and keep it as a module global."""
+    if name == "__version__":  # lazy too: importlib.metadata costs ~0.1 s of import
+        from .scenario.package_version import package_version
+
+        return package_version()
     module = _EXPORTS.get(name)
     if module is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -70,28 +74,3 @@ __all__ = [
     "dynamic_response", "linear_response", "load_scenario", "scenario_from_dict", "simulate",
 ]
 
-
-def _version() -> str:
-    """The version has one source, ``pyproject.toml``: the installed distribution's metadata,
-    or, in a source tree that is not installed, the file itself ("0+unknown" for a copy of the
-    package with neither, e.g. one bundled into an FMU)."""
-    from importlib import metadata
-
-    try:
-        return metadata.version("drainage-model")
-    except metadata.PackageNotFoundError:
-        pass
-    from pathlib import Path
-
-    pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
-    if pyproject.is_file():
-        try:
-            import tomllib
-        except ModuleNotFoundError:  # Python < 3.11
-            import tomli as tomllib
-        with pyproject.open("rb") as f:
-            return str(tomllib.load(f)["project"]["version"])
-    return "0+unknown"
-
-
-__version__ = _version()

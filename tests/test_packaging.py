@@ -104,9 +104,12 @@ def test_examples_refuses_to_overwrite_an_edited_file(tmp_path, capsys):
 
 def test_the_version_has_one_source():
     """``drainage_model.__version__`` is pyproject's version (through the installed metadata,
-    or the file in an uninstalled tree), and no module spells a version of its own."""
+    or the file in an uninstalled tree), and no other module spells it."""
     import drainage_model
 
-    assert drainage_model.__version__ == PYPROJECT["project"]["version"]
-    init = (ROOT / "drainage_model" / "__init__.py").read_text(encoding="utf-8")
-    assert f'"{PYPROJECT["project"]["version"]}"' not in init
+    version = PYPROJECT["project"]["version"]
+    assert drainage_model.__version__ == version
+    quoted = (f'"{version}"', f"'{version}'")
+    for path in (ROOT / "drainage_model").rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        assert not any(q in text for q in quoted), path

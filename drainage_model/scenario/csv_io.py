@@ -96,12 +96,9 @@ _KEY_LINE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]* = ")
 
 
 def _version() -> str:
-    try:
-        from importlib.metadata import version
+    from .package_version import package_version
 
-        return version("drainage-model")
-    except Exception:  # not installed (running from a source tree)
-        return "unknown"
+    return package_version()
 
 
 def _toml_value(value: Any) -> str:
