@@ -217,6 +217,29 @@ class CsvFormatError(ValueError):
     """A CSV file that cannot be read; the message names the file, line and column."""
 
 
+#: a column header ``name [unit]`` (the unit optional)
+HEADER_NAME = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*(?:\[(.*)\])?\s*$")
+
+
+def comment_units(comments: Sequence[str], header: re.Pattern = HEADER_NAME) -> dict[str, str]:
+    """Column units from the first ``# units: name [unit], name [unit], ...`` comment line
+    (the ``#`` optional): ``{name: unit}`` for each entry that ``header`` matches with a unit
+    (its group 1 the name, the first other group that matched the unit); ``{}`` without such
+    a line. The unit line this package writes (:func:`write_timeseries`) reads back."""
+    for line in comments:
+        text = line.lstrip("#").strip()
+        if text.lower().startswith("units:"):
+            units = {}
+            for part in text[6:].split(","):
+                m = header.match(part)
+                if m:
+                    unit = next((g for g in m.groups()[1:] if g is not None), None)
+                    if unit is not None:
+                        units[m.group(1)] = unit.strip()
+            return units
+    return {}
+
+
 @dataclass(frozen=True)
 class CsvTable:
     """The text of a CSV file as read by :func:`read_csv_table`: column ``names`` (a UTF-8

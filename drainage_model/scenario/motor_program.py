@@ -275,19 +275,6 @@ def _error(message: str, path: str) -> ParameterError:
                           message=f"{_NAME}: {message}")
 
 
-def _comment_units(comments) -> dict[str, str]:
-    for line in comments:
-        text = line.lstrip("#").strip()
-        if text.lower().startswith("units:"):
-            units = {}
-            for part in text[6:].split(","):
-                m = _HEADER.match(part)
-                if m and m.group(2) is not None:
-                    units[m.group(1)] = m.group(2).strip()
-            return units
-    return {}
-
-
 def _column_values(table, path: str, index: int, header: str, unit: str, dimension: str
                    ) -> np.ndarray:
     from .csv_io import CsvFormatError
@@ -317,7 +304,7 @@ def _read_trajectory(path: str | os.PathLike, interpolation: str = "linear"
     """``(times, positions, velocities)`` of a trajectory file (SI): the rows' times and
     positions (a velocity column integrated from 0, ``x_{i+1} = x_i + v_i (t_{i+1} - t_i)``)
     and the velocity on each interval between rows (``size - 1`` of them)."""
-    from .csv_io import CsvFormatError, read_csv_table
+    from .csv_io import CsvFormatError, comment_units, read_csv_table
 
     path = os.fspath(path)
     if interpolation not in TRAJECTORY_INTERPOLATIONS:
@@ -355,7 +342,7 @@ def _read_trajectory(path: str | os.PathLike, interpolation: str = "linear"
         raise _error(f"{path}: missing column {want!r} (trajectory_interpolation = "
                      f"{interpolation!r} reads a {want} column; found {list(table.names)}"
                      f"{hint})", path)
-    units = _comment_units(table.comments)
+    units = comment_units(table.comments, _HEADER)
     columns = {}
     for canonical in ("time", want):
         index, bare, unit = found[canonical]

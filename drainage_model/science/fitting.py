@@ -172,19 +172,6 @@ class MeasuredCurve:
             raise FitError(f"{where}times must be strictly increasing")
 
 
-def _comment_units(comments: Sequence[str]) -> dict[str, str]:
-    for line in comments:
-        text = line.lstrip("#").strip()
-        if text.lower().startswith("units:"):
-            units = {}
-            for part in text[6:].split(","):
-                m = _HEADER_NAME.match(part)
-                if m and m.group(2) is not None:
-                    units[m.group(1)] = m.group(2).strip()
-            return units
-    return {}
-
-
 def read_curve(path: PathLike) -> MeasuredCurve:
     """Read a measured drainage curve (see the module docstring for the two formats).
 
@@ -196,6 +183,7 @@ def read_curve(path: PathLike) -> MeasuredCurve:
     from ..scenario.csv_io import (
         TIMESERIES_COLUMNS,
         CsvFormatError,
+        comment_units,
         read_csv_table,
         read_scenario_header,
         read_timeseries,
@@ -227,7 +215,7 @@ def read_curve(path: PathLike) -> MeasuredCurve:
             if name not in parsed:
                 raise FitError(f"{path}: missing column {name!r} (found "
                                f"{list(table.names)}; write e.g. 'time [s]')")
-        units = _comment_units(table.comments)
+        units = comment_units(table.comments, _HEADER_NAME)
         col = {}
         for name, (i, unit) in parsed.items():
             unit = unit if unit is not None else units.get(name)

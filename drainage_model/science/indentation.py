@@ -429,22 +429,6 @@ class IndentationData:
                                source=self.source, _lines=self.lines, **kwargs)
 
 
-def _comment_units(comments: Sequence[str]) -> dict[str, str]:
-    """Units from a ``# units: force [uN], indentation [um], ...`` comment line."""
-    for line in comments:
-        text = line.lstrip("#").strip()
-        if text.lower().startswith("units:"):
-            units = {}
-            for part in text[6:].split(","):
-                m = _HEADER.match(part)
-                if m:
-                    unit = m.group(2) if m.group(2) is not None else m.group(3)
-                    if unit is not None:
-                        units[m.group(1)] = unit.strip()
-            return units
-    return {}
-
-
 def read_indentation_csv(path: PathLike) -> IndentationData:
     """Read indentation data: columns ``force``, ``indentation`` and ``contact_radius`` with
     their units in the header, in brackets or parentheses (``force [uN]``, ``indentation (um)``,
@@ -455,7 +439,7 @@ def read_indentation_csv(path: PathLike) -> IndentationData:
     :class:`IndentationFitError` naming the file, and for a bad cell its line, column and
     value: a missing column or unit, a non-numeric or non-finite cell, a contact radius <= 0,
     fewer than 2 rows. Values are checked here; :func:`fit_indentation` does the rest."""
-    from ..scenario.csv_io import CsvFormatError, read_csv_table
+    from ..scenario.csv_io import CsvFormatError, comment_units, read_csv_table
     from ..scenario.errors import ParameterError
     from ..scenario.units import to_si
 
@@ -480,10 +464,10 @@ def read_indentation_csv(path: PathLike) -> IndentationData:
         raise IndentationFitError(
             f"{path}: missing column(s) {missing} (found {list(table.names)}; write e.g. "
             "'force [uN],indentation [um],contact_radius [um]')")
-    comment_units = _comment_units(table.comments)
+    units_in_comment = comment_units(table.comments, _HEADER)
     cols: dict[str, np.ndarray] = {}
     for name, (i, unit) in parsed.items():
-        unit = unit if unit else comment_units.get(name)
+        unit = unit if unit else units_in_comment.get(name)
         if not unit:
             example = "uN" if name == "force" else "um"
             raise IndentationFitError(f"{path}: no unit for column {table.names[i]!r}: write "
