@@ -33,7 +33,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import dataclasses as dc  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
@@ -60,7 +59,7 @@ from drainage_model.solver.stepper import DrainageSolver  # noqa: E402
 
 
 def with_accuracy(s, accuracy):
-    return dc.replace(s, numerics=dc.replace(s.numerics, accuracy=accuracy))
+    return s.replace({"numerics.accuracy": accuracy})
 
 
 def timed(s, repeat):

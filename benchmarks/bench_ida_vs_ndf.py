@@ -92,7 +92,7 @@ REF_ATOL = 1e-16
 
 # ------------------------------------------------------------------------------ scenarios
 def with_numerics(s: Scenario, **kw) -> Scenario:
-    return dc.replace(s, numerics=dc.replace(s.numerics, **kw))
+    return s.replace({f"numerics.{k}": v for k, v in kw.items()})
 
 
 def cases() -> dict[str, Scenario]:

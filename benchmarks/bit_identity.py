@@ -116,6 +116,8 @@ def _digest_result(res) -> str:
 
 
 def _replace(s: Scenario, **sections) -> Scenario:
+    """``dataclasses.replace`` per section, not ``Scenario.replace``: this script also runs
+    at revisions that predate it."""
     return dc.replace(s, **{k: dc.replace(getattr(s, k), **v) for k, v in sections.items()})
 
 

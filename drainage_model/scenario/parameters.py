@@ -1398,3 +1398,13 @@ class Scenario:
             time_scale=h0 / speed if speed > 0.0 else None,
             pressure_scale=eta * R * speed / h0**2,
         )
+
+    def replace(self, changes: Mapping[str, Any]) -> Scenario:
+        """A copy with parameters replaced by their dotted names, e.g.
+        ``scenario.replace({"numerics.accuracy": 1e-10, "coating.thickness": "11 um"})``
+        (SI numbers or unit strings; validated as a whole; unknown names are an error): the
+        one way to edit a scenario, :func:`~drainage_model.scenario.toml_io.scenario_from_flat`
+        on this scenario."""
+        from .toml_io import scenario_from_flat
+
+        return scenario_from_flat(changes, base=self)

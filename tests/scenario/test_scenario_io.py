@@ -574,3 +574,15 @@ def test_examples_of_the_new_physics_load():
     assert len(cycle.protocol.segments) == 4 and cycle.protocol.oscillation.frequency == 0.5
     visco = load_scenario(EXAMPLES / "viscoelastic.toml")
     assert visco.coating.rheology == "kelvin_voigt" and visco.coating.retardation_time == 10.0
+
+
+def test_scenario_replace_edits_dotted_keys():
+    s = Scenario.default()
+    got = s.replace({"numerics.accuracy": 1e-10, "coating.thickness": "11 um"})
+    want = dataclasses.replace(s, numerics=dataclasses.replace(s.numerics, accuracy=1e-10),
+                               coating=dataclasses.replace(s.coating, thickness=11e-6))
+    assert got == want and s == Scenario.default()
+    with pytest.raises(ScenarioFileError, match="numerics.acuracy"):
+        s.replace({"numerics.acuracy": 1e-10})
+    with pytest.raises(ParameterError, match="numerics.accuracy"):
+        s.replace({"numerics.accuracy": -1.0})

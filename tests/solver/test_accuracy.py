@@ -35,7 +35,7 @@ CASE = dc.replace(BASE, protocol=dc.replace(BASE.protocol, end_time=90.0, output
 
 
 def with_accuracy(s: Scenario, accuracy: float) -> Scenario:
-    return dc.replace(s, numerics=dc.replace(s.numerics, accuracy=accuracy))
+    return s.replace({"numerics.accuracy": accuracy})
 
 
 def _gaps(s, grid, rtol):
