@@ -36,45 +36,9 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     t_out = output_times(pr.end_time, pr.output_interval)
     t_prof = np.asarray(sorted(pr.profile_times), dtype=float)
     t_all = np.union1d(t_out, t_prof)
-    breaks = [pr.end_time]
-    stop_t = pr.motor_stop_time
-    # a motor program (segments or a recorded trajectory): its breakpoints are
-    # discontinuities the solver restarts from; the shorthand (drive_velocity +
-    # motor_stop_time) keeps its own path (set_motor_stop), step for step as before
-    program = None
-    if getattr(pr, "segments", ()) or getattr(pr, "trajectory", None) is not None:
-        from ..scenario.motor_program import motor_program_for
-
-        program = motor_program_for(pr)
-        breaks = [float(b) for b in program.breakpoints(pr.end_time)] + [pr.end_time]
-        sol.set_drive_velocity(program.segment_velocity(sol.t))
-    elif stop_t is not None and stop_t < pr.end_time:
-        breaks = [stop_t, pr.end_time]
-    times, pressures = [], []
+    times, pressures, energies, program = _integrate(pr, sol, t_all, progress)
     free = bool(getattr(sol, "free", False))
-    energies = []  # free sphere: (dissipated, external work) at each stored time
-    if t_all[0] == 0.0:
-        times.append(0.0)
-        pressures.append(sol.state_vector)
-        energies.append(np.zeros(2))
-    for seg_end in breaks:
-        sel = t_all[(t_all > sol.t) & (t_all <= seg_end)]
-        ts, ps = sol.integrate(seg_end, sel, callback=progress)
-        times.extend(ts.tolist())
-        pressures.extend(list(ps))
-        if free:
-            energies.extend(sol.eval_energy)
-        if sol.terminated:
-            break
-        if program is not None:
-            if seg_end < pr.end_time:
-                sol.set_drive_velocity(program.segment_velocity(seg_end))
-        elif stop_t is not None and seg_end == stop_t:
-            sol.set_motor_stop(True)
-    if sol.terminated and sol.contact is not None and (not times or times[-1] < sol.t):
-        times.append(sol.t)
-        pressures.append(sol.state_vector)
-        energies.append(sol.energy.copy())
+    stop_t = pr.motor_stop_time
     times = np.asarray(times)
     is_out = np.isin(times, t_out) | (times == sol.t)
     # Motor position is piecewise linear (plus the oscillation): recompute it per time from
@@ -146,3 +110,49 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
                   secondary_radius=final.secondary_radius,
                   series={k: np.asarray(v, dtype=float) for k, v in series.items()},
                   rebound=sol.rebound.result() if free else None)
+
+
+def _integrate(pr, sol, t_all: np.ndarray, progress):
+    """Integrate over the protocol's segments (restarting at the motor's breakpoints);
+    returns the stored ``(times, states, energies, program)`` (``program``: the motor program,
+    None for the shorthand drive)."""
+    breaks = [pr.end_time]
+    stop_t = pr.motor_stop_time
+    # a motor program (segments or a recorded trajectory): its breakpoints are
+    # discontinuities the solver restarts from; the shorthand (drive_velocity +
+    # motor_stop_time) keeps its own path (set_motor_stop), step for step as before
+    program = None
+    if getattr(pr, "segments", ()) or getattr(pr, "trajectory", None) is not None:
+        from ..scenario.motor_program import motor_program_for
+
+        program = motor_program_for(pr)
+        breaks = [float(b) for b in program.breakpoints(pr.end_time)] + [pr.end_time]
+        sol.set_drive_velocity(program.segment_velocity(sol.t))
+    elif stop_t is not None and stop_t < pr.end_time:
+        breaks = [stop_t, pr.end_time]
+    times, pressures = [], []
+    free = bool(getattr(sol, "free", False))
+    energies = []  # free sphere: (dissipated, external work) at each stored time
+    if t_all[0] == 0.0:
+        times.append(0.0)
+        pressures.append(sol.state_vector)
+        energies.append(np.zeros(2))
+    for seg_end in breaks:
+        sel = t_all[(t_all > sol.t) & (t_all <= seg_end)]
+        ts, ps = sol.integrate(seg_end, sel, callback=progress)
+        times.extend(ts.tolist())
+        pressures.extend(list(ps))
+        if free:
+            energies.extend(sol.eval_energy)
+        if sol.terminated:
+            break
+        if program is not None:
+            if seg_end < pr.end_time:
+                sol.set_drive_velocity(program.segment_velocity(seg_end))
+        elif stop_t is not None and seg_end == stop_t:
+            sol.set_motor_stop(True)
+    if sol.terminated and sol.contact is not None and (not times or times[-1] < sol.t):
+        times.append(sol.t)
+        pressures.append(sol.state_vector)
+        energies.append(sol.energy.copy())
+    return times, pressures, energies, program
