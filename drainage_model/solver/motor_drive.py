@@ -96,3 +96,14 @@ class MotorDrive:
         self.t_seg = t
         self.stopped = stopped
         return abs(self.velocity) if self.velocity != 0.0 else 0.0
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """The segment as numpy arrays (:meth:`set_state` restores it)."""
+        return {"V": np.array(self.velocity), "stopped": np.array(self.stopped),
+                "t_seg": np.array(self.t_seg), "x_seg": np.array(self.x_seg)}
+
+    def set_state(self, st: dict[str, np.ndarray]) -> None:
+        self.velocity = float(st["V"])
+        self.stopped = bool(st["stopped"])
+        self.t_seg = float(st["t_seg"])
+        self.x_seg = float(st["x_seg"])

@@ -268,15 +268,11 @@ class DrainageSolver(SolverBase):
     def get_state(self) -> dict[str, np.ndarray]:
         """All internal state as numpy arrays (for FMU rollback and serialisation): the
         integrator's, the drive's and the events'."""
-        drive = self.model.drive
         st = self.integrator.get_state()
+        st.update(self.model.drive.get_state())
         st.update({
             "version": np.array(STATE_VERSION),
             "n": np.array(self.n),
-            "V": np.array(drive.velocity),
-            "stopped": np.array(drive.stopped),
-            "t_seg": np.array(drive.t_seg),
-            "x_seg": np.array(drive.x_seg),
             "terminated": np.array(self.terminated),
             "has_contact": np.array(self.contact is not None),
             "contact": np.array([self.contact.time, self.contact.radius]
@@ -292,11 +288,7 @@ class DrainageSolver(SolverBase):
         if int(st["version"]) != STATE_VERSION or int(st["n"]) != self.n:
             raise ValueError("state does not match this solver (version or grid size)")
         self.integrator.set_state(st)
-        drive = self.model.drive
-        drive.velocity = float(st["V"])
-        drive.stopped = bool(st["stopped"])
-        drive.t_seg = float(st["t_seg"])
-        drive.x_seg = float(st["x_seg"])
+        self.model.drive.set_state(st)
         self.terminated = bool(st["terminated"])
         self.energy = np.array(st["energy"], dtype=float)
         if self.rebound is not None:
