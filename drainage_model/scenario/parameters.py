@@ -37,6 +37,7 @@ import numbers
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
+from dataclasses import replace as dataclass_replace
 from typing import Any
 
 from .errors import ParameterError
@@ -1401,10 +1402,23 @@ class Scenario:
 
     def replace(self, changes: Mapping[str, Any]) -> Scenario:
         """A copy with parameters replaced by their dotted names, e.g.
-        ``scenario.replace({"numerics.accuracy": 1e-10, "coating.thickness": "11 um"})``
-        (SI numbers or unit strings; validated as a whole; unknown names are an error): the
-        one way to edit a scenario, :func:`~drainage_model.scenario.toml_io.scenario_from_flat`
-        on this scenario."""
-        from .toml_io import scenario_from_flat
-
-        return scenario_from_flat(changes, base=self)
+        ``scenario.replace({"numerics.accuracy": 1e-10})``: SI values, each section validated
+        and the scenario as a whole; an unknown name is a :class:`ParameterError`. (Unit
+        strings and the flat members of ``protocol.oscillation`` or of the Prony series:
+        :func:`~drainage_model.scenario.toml_io.scenario_from_flat`.)"""
+        updates: dict[str, dict[str, Any]] = {}
+        name = self.name
+        for dotted, value in changes.items():
+            if dotted == "name":
+                name = value
+                continue
+            section, _, key = str(dotted).partition(".")
+            cls = SECTIONS.get(section)
+            if cls is None or key not in {f.name for f in fields(cls)}:
+                raise ParameterError(
+                    str(dotted), value, "a parameter's dotted name", valid_label="names",
+                    message=f"{dotted!s} is not a parameter: a name is section.key with a "
+                            "section of " + ", ".join(SECTIONS))
+            updates.setdefault(section, {})[key] = value
+        sections = {k: dataclass_replace(getattr(self, k), **v) for k, v in updates.items()}
+        return dataclass_replace(self, name=name, **sections)

@@ -578,11 +578,12 @@ def test_examples_of_the_new_physics_load():
 
 def test_scenario_replace_edits_dotted_keys():
     s = Scenario.default()
-    got = s.replace({"numerics.accuracy": 1e-10, "coating.thickness": "11 um"})
+    got = s.replace({"numerics.accuracy": 1e-10, "coating.thickness": 11e-6})
     want = dataclasses.replace(s, numerics=dataclasses.replace(s.numerics, accuracy=1e-10),
                                coating=dataclasses.replace(s.coating, thickness=11e-6))
     assert got == want and s == Scenario.default()
-    with pytest.raises(ScenarioFileError, match="numerics.acuracy"):
-        s.replace({"numerics.acuracy": 1e-10})
+    for bad in ("numerics.acuracy", "numeric.accuracy", "accuracy"):
+        with pytest.raises(ParameterError, match=bad):
+            s.replace({bad: 1e-10})
     with pytest.raises(ParameterError, match="numerics.accuracy"):
         s.replace({"numerics.accuracy": -1.0})
