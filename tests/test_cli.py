@@ -474,10 +474,12 @@ def test_contact_summary_prints_no_negative_gap(tmp_path, capsys):
     rows = {line.split("  ")[1].strip(): line for line in out.splitlines()
             if line.startswith("  ")}
     assert "contact" in rows and rows["contact"].split()[1] == "at"
-    # the value, not its "± error" (which may print as 1.0e-04 nm)
+    # the value, not its "± error"; parsed as a number (an exponent's minus is no negative gap)
     for row in ("minimum gap", "central gap"):
-        value = rows[row].split(row, 1)[1].split("±")[0]
-        assert "-" not in value, rows[row]
+        value = rows[row].split(row, 1)[1].split("±")[0].split(" at r")[0].split()
+        assert value[1] == "nm" and float(value[0]) >= 0.0, rows[row]
+    # at contact the gap is 0 (within rounding, stored as exactly 0): no "1.059e-13 nm"
+    assert float(rows["minimum gap"].split("minimum gap", 1)[1].split()[0]) == 0.0
     ts = read_timeseries(tmp_path / "out" / "timeseries.csv")
     if "note" in rows:  # the contact root fell a rounding below 0 (depends on the last bits)
         assert "gaps below 0 at contact (down to -" in rows["note"]

@@ -6,13 +6,14 @@ rigid scalar shortcut), so that they return the same :class:`Result`; its constr
 corrections:
 
 * **No negative gaps from rounding.** At contact (the gap closing to 0, located by root
-  finding) the computed gap can end a rounding error below zero (``-4.2e-22 m``). A fluid film
-  cannot be thinner than nothing, and "contact" is the physical answer, so gap values in
-  ``[-ROUNDING_GAP * h0, 0)`` (``central_gap``, ``minimum_gap``, the profiles' ``gap``) are
-  stored as 0; ``extra["clamped_gap"]`` keeps the most negative of them (m) so that the summary
-  can say so. Larger negative values are not rounding and are kept: only a film continued past
-  contact (``numerics.on_contact = "continue"``) with a shifted plane h_s has them, and there
-  ``h > -h_s`` (the film ``h + h_s`` stays open) is the model's answer.
+  finding) the computed gap ends a rounding error either side of zero (``-4.2e-22 m`` on one
+  machine, ``+1.06e-22 m`` on another: the root finder's tolerance, not physics). A fluid film
+  cannot be thinner than nothing, and "contact" is the physical answer, so gap values within
+  ``ROUNDING_GAP * h0`` of 0 (``central_gap``, ``minimum_gap``, the profiles' ``gap``) are
+  stored as exactly 0; ``extra["clamped_gap"]`` keeps the most negative of them (m) so that
+  the summary can say so. Larger negative values are not rounding and are kept: only a film
+  continued past contact (``numerics.on_contact = "continue"``) with a shifted plane h_s has
+  them, and there ``h > -h_s`` (the film ``h + h_s`` stays open) is the model's answer.
 * **Profile times not reached are recorded.** A run that stops at contact
   (``numerics.on_contact = "stop"``) before a requested profile time cannot deliver that
   profile: the times are listed in :attr:`Result.unreached_profile_times`, and
@@ -168,7 +169,7 @@ class Result:
         def clamp(values: np.ndarray) -> np.ndarray | None:
             nonlocal lowest
             values = np.asarray(values, dtype=float)
-            rounding = (values < 0.0) & (values >= floor)
+            rounding = (values != 0.0) & (np.abs(values) <= -floor)
             if not rounding.any():
                 return None
             lowest = min(lowest, float(values[rounding].min()))

@@ -1,7 +1,8 @@
-"""Issue 13: what a Result says about contact and shapes.
+"""What a Result says about contact and shapes.
 
-* No negative gaps from rounding: a gap that closes to 0 at contact can end a rounding error
-  below zero; it is stored as 0 and the raw value is kept in ``extra["clamped_gap"]``.
+* No gaps a rounding off zero: a gap that closes to 0 at contact ends a rounding error either
+  side of zero (the root finder's tolerance; which side depends on the machine's last bits); it
+  is stored as exactly 0 and a negative raw value is kept in ``extra["clamped_gap"]``.
 * Profile times after the contact that ended a run are listed in
   ``Result.unreached_profile_times`` (and :meth:`Result.unreached_profiles_message`).
 * A wimple has two radii (the paper's Fig. 3a): r_d1, the outer dimple radius
@@ -62,14 +63,26 @@ def test_negative_gaps_are_stored_as_zero_with_a_note():
     assert continued.minimum_gap[-1] == -3e-9 and "clamped_gap" not in continued.extra
 
 
+def test_a_gap_a_rounding_above_zero_is_stored_as_exactly_zero():
+    """Before: 1.06e-22 m was kept (on a machine where the contact root fell above 0), and
+    the summary printed "1.059e-13 nm"; only values below 0 were clamped."""
+    res = tiny_result([2e-9, 1e-9, 1.06e-22], [1.06e-22, 5e-10, 1e-9])
+    assert res.minimum_gap[-1] == 0.0 and res.central_gap[-1] == 0.0
+    assert res.profiles[0].gap[0] == 0.0
+    assert "clamped_gap" not in res.extra  # nothing below 0: no note
+    # 1e-9 h0 (h0 = 1 um without a scenario) bounds the band: a real 2 fm film is kept
+    kept = tiny_result([2e-9, 2e-15], [2e-15, 1e-9])
+    assert kept.minimum_gap[-1] == 2e-15
+
+
 def test_contact_under_prescribed_motion_reports_no_negative_gap():
     """Before: minimum_gap[-1] = -4.2e-22 m (the contact root found a rounding below 0)."""
     res = simulate(prescribed(), error_estimate=False)
     assert res.contact is not None
     assert np.all(res.minimum_gap >= 0.0) and np.all(res.central_gap >= 0.0)
+    # exact by construction: the contact root lands within rounding of 0 (either side, by the
+    # last bits of the step sequence) and such a gap is stored as 0; below it, a note remains
     assert res.minimum_gap[-1] == 0.0
-    # the contact root lands within rounding of 0; below it, only a note remains (whether the
-    # rounding falls below 0 depends on the last bits of the step sequence)
     assert -1e-18 < res.extra.get("clamped_gap", 0.0) <= 0.0
 
 
