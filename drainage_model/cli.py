@@ -350,6 +350,15 @@ def format_summary(result: Any) -> str:
     return "\n".join(lines)
 
 
+def _warn_gap_range(scenario, result) -> None:
+    """A :class:`RunWarning` if the run's central gap left the lubrication range."""
+    from .scenario.lubrication_range import gap_range_message
+
+    text = gap_range_message(scenario, result.time, result.central_gap)
+    if text:
+        warnings.warn(RunWarning(text), stacklevel=2)
+
+
 # ------------------------------------------------------------------------------ commands
 def cmd_run(args: argparse.Namespace) -> int:
     """``drainage run``: simulate and summarise; warn about profile times not reached."""
@@ -374,6 +383,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     unreached = getattr(result, "unreached_profiles_message", None)
     if callable(unreached) and unreached():
         warnings.warn(RunWarning(unreached()), stacklevel=1)
+    _warn_gap_range(scenario, result)
     written = []
     if out.root is not None:
         from .scenario.csv_io import write_profiles, write_timeseries

@@ -40,6 +40,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .errors import ParameterError
+from .lubrication_range import MAX_GAP_TO_RADIUS, lubrication_error
 
 __all__ = [
     "COATING_MODELS",
@@ -109,9 +110,6 @@ MIN_ACCURACY, MAX_ACCURACY = 1e-13, 1e-6
 MAX_RADIAL_NODES = 4000
 #: r_max = 0.1 R unless ``numerics.outer_radius`` is given (the paper's "r < 0.1R").
 DEFAULT_OUTER_RADIUS_FACTOR = 0.1
-#: The lubrication approximation needs h << R; h0 above 1 % of R is refused (this also catches
-#: unit slips such as "1974 um" for "1974 nm").
-MAX_GAP_TO_RADIUS = 0.01
 #: ``Protocol.output_interval`` when not given: 0.5 s, or the end time if the run is shorter.
 DEFAULT_OUTPUT_INTERVAL = 0.5
 #: Profile times of the built-in Fig. 4b scenario (:meth:`Scenario.default`), the paper's
@@ -828,7 +826,9 @@ class Oscillation:
     frequency: float = field(
         metadata=_meta("Hz", "quantity", "oscillation frequency f in Hz (> 0)"))
     phase: float = field(
-        default=0.0, metadata=_meta("rad", "quantity", "oscillation phase in rad (default 0)"))
+        default=0.0, metadata=_meta("rad", "quantity", "oscillation phase in rad (default 0)",
+                                    **_band(1e-300, 2.0 * math.pi,
+                                            "|phase| up to 2 pi rad (360 deg)", "deg")))
 
     def __post_init__(self) -> None:
         name = "protocol.oscillation"
@@ -977,6 +977,19 @@ def segment_breakpoints(segments: tuple[tuple, ...]) -> tuple[list[float], list[
     return times, positions, velocities
 
 
+def drive_velocity_beside_program(value: Any, which: str) -> ParameterError:
+    """The error for a ``protocol.drive_velocity`` given beside a motor program (``which``:
+    ``"protocol.segments"`` or ``"protocol.trajectory"``), whatever its value: the program
+    sets the velocity and the shorthand is unused. :class:`Protocol` can tell only a value
+    other than the default; a scenario file tells any value written (the loaders)."""
+    return ParameterError(
+        "protocol.drive_velocity", value, "none: not given (the program sets the velocity)",
+        unit="m/s" if isinstance(value, numbers.Real) else "", valid_label="value",
+        requirement=f"cannot be combined with {which} (the shorthand program "
+                    "drive_velocity/motor_stop_time or a motor program, not both: "
+                    "remove drive_velocity, or give the velocity in the program)")
+
+
 @dataclass(frozen=True)
 class Protocol:
     """Motor program and output times.
@@ -1017,7 +1030,8 @@ class Protocol:
       sin(2 pi f t + phase)``.
 
     ``segments``, ``trajectory`` and the shorthand are mutually exclusive: with segments or a
-    trajectory, ``drive_velocity`` must keep its default (:data:`DEFAULT_DRIVE_VELOCITY`) and
+    trajectory, ``drive_velocity`` must keep its default (:data:`DEFAULT_DRIVE_VELOCITY`; a
+    scenario file must not give it at all, :func:`drive_velocity_beside_program`) and
     ``motor_stop_time`` must be none. A program may be longer than ``end_time`` (the rest is
     not used) or end before it (the motor then holds).
     """
@@ -1133,13 +1147,7 @@ class Protocol:
         if segments or path is not None:
             which = "protocol.segments" if segments else "protocol.trajectory"
             if self.drive_velocity != DEFAULT_DRIVE_VELOCITY:
-                raise ParameterError(
-                    "protocol.drive_velocity", self.drive_velocity,
-                    f"the default {DEFAULT_DRIVE_VELOCITY!r} m/s (not used)", unit="m/s",
-                    valid_label="value",
-                    requirement=f"cannot be combined with {which} (the shorthand program "
-                                "drive_velocity/motor_stop_time or a motor program, not both: "
-                                "remove drive_velocity, or give the velocity in the program)")
+                raise drive_velocity_beside_program(self.drive_velocity, which)
             if self.motor_stop_time is not None:
                 raise ParameterError(
                     "protocol.motor_stop_time", self.motor_stop_time, "none", unit="s",
@@ -1291,8 +1299,11 @@ class Scenario:
     eta = 0.2 Pa s, k = 165.3 N/m, h_s = 35 nm, 120 s, output every 0.5 s, profile at 71.2 s
     (the profile time belongs to this built-in case: a bare ``Protocol()`` asks for none).
 
-    Cross-field checks: ``r_max <= R`` (the paraboloid needs r < R), ``h0 <= 0.01 R``
-    (lubrication, :data:`MAX_GAP_TO_RADIUS`), and a sphere on no spring
+    Cross-field checks: ``r_max <= R`` (the paraboloid needs r < R), ``h0 <= 0.1 R``
+    (lubrication, :data:`MAX_GAP_TO_RADIUS`; above 0.01 R the loaders warn with the estimated
+    error, :mod:`~drainage_model.scenario.lubrication_range`), a gap ``h0 - X(0)`` > 0 at
+    t = 0 (an oscillation's phase starts the motor at ``X(0) = a sin(phase)``; every other
+    program at 0), and a sphere on no spring
     (``apparatus.spring_constant = None``) has no motor: ``protocol.drive_velocity = 0`` and no
     ``protocol.motor_stop_time``.
     """
@@ -1331,8 +1342,11 @@ class Scenario:
                 "apparatus.initial_gap", self.apparatus.initial_gap,
                 f"(0, {gap_limit:.6g}] m", unit="m",
                 requirement=f"must be <= {MAX_GAP_TO_RADIUS:g} * geometry.sphere_radius = "
-                            f"{gap_limit:.6g} m (lubrication needs h0 << R; check the unit)",
+                            f"{gap_limit:.6g} m (the lubrication approximation needs h0 << R: "
+                            f"its force error is {lubrication_error(MAX_GAP_TO_RADIUS):.0%} "
+                            f"there; check the unit)",
             )
+        self._check_start_gap()
         if self.apparatus.spring_constant is None:
             no_motor = ("(a sphere on no spring has no motor: apparatus.spring_constant = none; "
                         "drive a free sphere by apparatus.initial_velocity or "
@@ -1353,6 +1367,27 @@ class Scenario:
                     "protocol.motor_stop_time", self.protocol.motor_stop_time, "none",
                     unit="s", valid_label="values", requirement="must be none " + no_motor,
                 )
+
+    def _check_start_gap(self) -> None:
+        """The gap at t = 0, ``h0 - X(0)``, must be open: a phased oscillation starts the motor
+        at ``X(0) = a sin(phase)`` (every program's own ``X(0)`` is 0)."""
+        osc = self.protocol.oscillation
+        if osc is None:
+            return
+        h0 = self.apparatus.initial_gap
+        x0 = osc.amplitude * math.sin(osc.phase)
+        if h0 - x0 > 0.0:
+            return
+        raise ParameterError(
+            "protocol.oscillation.phase", osc.phase,
+            f"amplitude * sin(phase) < apparatus.initial_gap = {h0 * 1e9:.6g} nm", unit="rad",
+            valid_label="values",
+            requirement=f"with protocol.oscillation.amplitude = {osc.amplitude * 1e9:.6g} nm "
+                        f"starts the motor at X(0) = amplitude * sin(phase) = {x0 * 1e9:.6g} nm"
+                        f", so the gap at t = 0 would be h0 - X(0) = {(h0 - x0) * 1e9:.6g} nm "
+                        "(the surfaces would start pressed into each other; the gap must be "
+                        "> 0: lower protocol.oscillation.amplitude, change "
+                        "protocol.oscillation.phase, or raise apparatus.initial_gap)")
 
     @classmethod
     def default(cls) -> Scenario:

@@ -100,7 +100,14 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from .errors import ParameterError, PlausibilityWarning, ScenarioFileError, format_value
-from .parameters import PRONY_MAX_TERMS, SECTIONS, Oscillation, Scenario
+from .lubrication_range import initial_gap_message
+from .parameters import (
+    PRONY_MAX_TERMS,
+    SECTIONS,
+    Oscillation,
+    Scenario,
+    drive_velocity_beside_program,
+)
 from .units import DIMENSIONS, format_quantity, to_si, unit_factor
 
 __all__ = [
@@ -193,7 +200,8 @@ def _table_specs(section: str, f: dataclasses.Field, cls: type) -> dict[str, Par
             name=dotted, section=section, key=f"{f.name}.{member.name}", kind="quantity",
             dimension=dim, unit=DIMENSIONS.get(dim, dim or ""), optional=True, choices=(),
             description=member.metadata.get("doc", "") + f" (none: no {f.name})",
-            default=None)
+            default=None, plausible=member.metadata.get("plausible"),
+            unit_hint=member.metadata.get("unit_hint", ""))
     return out
 
 
@@ -483,6 +491,10 @@ def _scenario_from_dict(data: Mapping[str, Any], default_name: str | None,
             _coating_fill(converted)
         if section == "protocol":
             _resolve_trajectory(converted, base_dir)
+            program = next((k for k in _PROGRAM_KEYS if converted.get(k)), None)
+            if program is not None and "drive_velocity" in table:
+                raise drive_velocity_beside_program(table["drive_velocity"],
+                                                    f"protocol.{program}")
         if section == "protocol" and kwargs["apparatus"].spring_constant is None and not any(
                 converted.get(k) for k in _PROGRAM_KEYS):
             # a sphere on no spring has no motor: an omitted drive velocity is 0 (the default
@@ -833,7 +845,7 @@ def _ignored_rheology_keys(scenario: Scenario, given: Mapping[str, Any]) -> list
     return messages
 
 
-PLAUSIBILITY_CHECKS = ("bands", "ignored", "times")
+PLAUSIBILITY_CHECKS = ("bands", "ignored", "times", "lubrication")
 
 
 def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
@@ -850,14 +862,17 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
       under prescribed motion, ``surface_forces.retardation_length`` or ``equilibrium_gap``
       without a Hamaker constant;
     * ``"times"``: ``protocol.motor_stop_time`` at or after ``protocol.end_time`` (the motor
-      never stops within the run), when either key is given.
+      never stops within the run), when either key is given;
+    * ``"lubrication"``: a start gap above 0.01 R, with the estimated error of the
+      lubrication approximation there (:func:`~drainage_model.scenario.lubrication_range.
+      initial_gap_message`), whether given or not.
 
     ``checks`` selects which of these run (default: all).
     """
     messages: list[str] = []
     flat = flatten_scenario(scenario)
     out_of_band: set[str] = set()
-    for dotted, raw in given.items() if "bands" in checks else ():
+    for dotted, raw in _with_table_members(given).items() if "bands" in checks else ():
         spec = _SPECS.get(dotted)
         if spec is None or not _is_bare_number(raw) or flat.get(dotted) is None:
             continue
@@ -911,7 +926,23 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
             f"protocol.motor_stop_time = {format_value(pr.motor_stop_time, 's')} is not "
             f"before protocol.end_time = {end}: the motor never stops within the run (a stop "
             f"takes effect in [0, {end}))")
+    if "lubrication" in checks:
+        text = initial_gap_message(scenario)
+        if text:
+            messages.append(text)
     return messages
+
+
+def _with_table_members(given: Mapping[str, Any]) -> dict[str, Any]:
+    """``given`` plus the members of a table given whole (``protocol.oscillation = {phase =
+    90}`` also as ``protocol.oscillation.phase``), so that the bands check reaches them."""
+    out = dict(given)
+    for dotted, raw in given.items():
+        if isinstance(raw, Mapping) and _SPECS.get(dotted) is not None and \
+                _SPECS[dotted].kind in _TABLE_KINDS:
+            for key, value in raw.items():
+                out.setdefault(f"{dotted}.{key}", value)
+    return out
 
 
 def warn_implausible(scenario: Scenario, given: Mapping[str, Any], *,

@@ -93,15 +93,15 @@ def test_the_built_in_scenario_keeps_its_profile_time():
 
 
 def test_an_invalid_default_says_it_is_a_default(tmp_path):
-    """A 0.1 mm sphere makes the default h0 = 1974 nm exceed 0.01 R: the message must say
+    """A 10 um sphere makes the default h0 = 1974 nm exceed 0.1 R: the message must say
     that the key was not in the file (the fix is to set it)."""
     with pytest.raises(ParameterError) as info:
-        load_scenario(write(tmp_path, '[geometry]\nsphere_radius = "0.1 mm"\n'))
+        load_scenario(write(tmp_path, '[geometry]\nsphere_radius = "10 um"\n'))
     msg = str(info.value)
     assert info.value.name == "apparatus.initial_gap"
     assert "apparatus.initial_gap is not set in the file: this is its default value" in msg
     with pytest.raises(ParameterError) as info:  # a value the user wrote: no such note
-        load_scenario(write(tmp_path, '[geometry]\nsphere_radius = "0.1 mm"\n'
+        load_scenario(write(tmp_path, '[geometry]\nsphere_radius = "10 um"\n'
                                       '[apparatus]\ninitial_gap = "1974 nm"\n'))
     assert "is not set in the file" not in str(info.value)
 

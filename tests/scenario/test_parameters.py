@@ -239,7 +239,7 @@ INVALID = [
      "(0, inf)"),
     (lambda: Geometry(sphere_radius=True), "geometry.sphere_radius", "True", "(0, inf)"),
     (lambda: Scenario(apparatus=Apparatus(initial_gap=1974e-6)), "apparatus.initial_gap",
-     "0.001974 m", "(0, 0.000191] m"),
+     "0.001974 m", "(0, 0.00191] m"),
     (lambda: Scenario(numerics=Numerics(outer_radius=0.05)), "numerics.outer_radius", "0.05 m",
      "(0, 0.0191] m"),
     (lambda: Scenario(name=""), "name", "''", "a non-empty one-line string"),

@@ -178,7 +178,7 @@ factor = st.floats(-2.0, 2.0).map(lambda x: 10.0**x)
        lam_eta=factor, name=st.sampled_from(["layered-approach", "layered-hold",
                                              "rigid-spring-contact"]))
 def test_invariance_property(lam_R, lam_h, lam_V, lam_eta, name):
-    if lam_h / lam_R > 50.0:  # keep h0 <= 0.01 R (the lubrication bound of Scenario)
+    if lam_h / lam_R > 50.0:  # keep h0 <= 0.01 R (the lubrication range: no warning)
         lam_h = 50.0 * lam_R
     _assert_invariant(name, scaled(PROBLEMS[name], lam_R, lam_h, lam_V, lam_eta))
 
