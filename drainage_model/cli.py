@@ -76,9 +76,12 @@ def _load(path: str | None) -> Scenario:
     return load_scenario(path)
 
 
-def _length_arg(text: str, option: str, *, positive: bool = True) -> float:
+def _length_arg(text: str, option: str, *, positive: bool = True,
+                like: str | None = None) -> float:
     """A command-line length (``"0.05 nm"``; a bare number is SI, metres, as in scenario
-    files); with ``positive`` it must be finite and > 0 (the error names ``option``)."""
+    files); with ``positive`` it must be finite and > 0 (the error names ``option``). ``like``
+    (a dotted scenario parameter): a bare number outside its plausible band warns as it does
+    in a scenario file (``--radius 3.175`` is 3.175 m)."""
     from .scenario.units import to_si
 
     value: Any = text
@@ -89,7 +92,19 @@ def _length_arg(text: str, option: str, *, positive: bool = True) -> float:
     v = to_si(value, "length", option)
     if positive and not (v > 0 and v < float("inf")):
         raise CommandError(f"{option} = {text!r} is invalid: must be a length > 0")
+    if like is not None:
+        _warn_bare(like, text, v, option)
     return v
+
+
+def _warn_bare(dotted: str, text: str, value: float, option: str) -> None:
+    """A :class:`PlausibilityWarning` for a bare number outside ``dotted``'s band."""
+    from .scenario.errors import PlausibilityWarning
+    from .scenario.toml_io import bare_number_message
+
+    message = bare_number_message(dotted, text, value, label=option)
+    if message:
+        warnings.warn(PlausibilityWarning(message), stacklevel=3)
 
 
 def _with_accuracy(scenario: Scenario, text: str) -> Scenario:
@@ -585,8 +600,8 @@ def cmd_indent(args: argparse.Namespace) -> int:
         write_indentation_json,
     )
 
-    radius = _length_arg(args.radius, "--radius")
-    thickness = _length_arg(args.thickness, "--thickness")
+    radius = _length_arg(args.radius, "--radius", like="geometry.sphere_radius")
+    thickness = _length_arg(args.thickness, "--thickness", like="coating.thickness")
     out = OutputDir(args.output)
     out.check()
     if out.root is not None and args.plot:
@@ -623,6 +638,40 @@ def _dynamic_at(scenario, frequency: float, amplitude: float, distances, method:
                             distances=distances, method=method)
 
 
+def _check_distances(scenario: Scenario, text: str, distances) -> None:
+    """Each ``--distances`` value is the start gap of a run: bare numbers are warned about
+    as ``apparatus.initial_gap`` is in a file, and a gap the scenario refuses is an error
+    naming ``--distances`` (not the scenario's initial_gap, which the user did not set)."""
+    import dataclasses as dc
+
+    parts = [p.strip() for p in text.replace("..", ",").split(":")[0].split(",") if p.strip()]
+    for part in parts:
+        try:
+            value = float(part)
+        except ValueError:
+            continue
+        _warn_bare("apparatus.initial_gap", part, value, "--distances")
+    for d in distances:
+        try:
+            dc.replace(scenario, apparatus=dc.replace(scenario.apparatus, initial_gap=d))
+        except ParameterError as exc:
+            if exc.name != "apparatus.initial_gap":
+                raise
+            bare = " (a bare number is metres: write the unit, e.g. \"50 nm\")" if any(
+                _is_float(p) for p in parts) else ""
+            raise CommandError(
+                f"--distances = {text!r} is invalid: the distance {format_quantity(d, 'm')} "
+                f"is the start gap of a run and {exc.requirement}{bare}") from None
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def cmd_dynamic(args: argparse.Namespace) -> int:
     """``drainage dynamic``: G', G'' vs distance under a small oscillation; several
     frequencies run on Dask (``--workers``) like ``drainage sweep``."""
@@ -638,6 +687,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
         distances = parse_distances(args.distances)
     except ParameterError as exc:
         raise CommandError(str(exc)) from None
+    _check_distances(scenario, args.distances, distances)
     for f in freqs:
         if not (f > 0 and math.isfinite(f)):
             raise CommandError(f"--frequency = {f!r} Hz is invalid: must be > 0")

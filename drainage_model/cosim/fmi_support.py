@@ -980,6 +980,8 @@ def drainage_scenario(values: Mapping[str, Any], drive_velocity: float):
     try:
         return scenario_from_flat(flat)
     except ParameterError as exc:
+        if exc.name == "protocol.drive_velocity":  # the FMU's input, not a parameter
+            raise exc.renamed("drive_velocity") from None
         meaning = _ZERO_MEANING.get(exc.name)
         if meaning is None or type(exc) is not ParameterError:
             raise

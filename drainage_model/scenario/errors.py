@@ -156,6 +156,19 @@ class ParameterError(ValueError):
             return self
         return type(self)._rebuild(self._state(), source)
 
+    def renamed(self, name: str) -> ParameterError:
+        """The same error under the name an interface gives the parameter (an FMU's input
+        ``drive_velocity`` for ``protocol.drive_velocity``): the name and its mentions in
+        the message."""
+        state = self._state()
+        old = self.name
+        if state["message"] is not None:
+            state["message"] = state["message"].replace(old, name)
+        state["requirement"] = (None if self.requirement is None
+                                else self.requirement.replace(old, name))
+        state["name"] = name
+        return type(self)._rebuild(state, self.source)
+
     # ------------------------------------------------------------------ pickling / copying
     def _state(self) -> dict[str, Any]:
         return {

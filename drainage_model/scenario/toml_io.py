@@ -120,6 +120,7 @@ __all__ = [
     "save_scenario",
     "flatten_scenario",
     "scenario_from_flat",
+    "bare_number_message",
     "plausibility_messages",
     "warn_implausible",
 ]
@@ -781,6 +782,42 @@ def _band_message(spec: ParameterSpec, raw: Any, value: float) -> str | None:
     return message + "; write the unit to silence this warning"
 
 
+#: A value written with its unit is warned about only this far outside its plausible band:
+#: a unit makes a slip unlikely, but "4e10 J" for a Hamaker constant (1e27 times the band) is
+#: no physical value, and the solver's failure on it would not name the parameter.
+FAR_OUTSIDE_BAND = 1e3
+
+
+def _far_band_message(spec: ParameterSpec, raw: Any, value: Any) -> str | None:
+    """The warning for a value with a unit more than :data:`FAR_OUTSIDE_BAND` times outside
+    its parameter's plausible band (``None`` within, for 0, or without a band)."""
+    if spec.plausible is None or not isinstance(raw, str) or isinstance(value, bool) or \
+            not isinstance(value, numbers.Real):
+        return None
+    lo, hi, text = spec.plausible
+    size = abs(float(value))
+    if size == 0.0 or not math.isfinite(size) or \
+            lo / FAR_OUTSIDE_BAND <= size <= hi * FAR_OUTSIDE_BAND:
+        return None
+    what = spec.description.split(" (")[0]
+    return (f"{spec.name} = {format_value(raw)} ({format_value(float(value), spec.unit)}) is "
+            f"more than {FAR_OUTSIDE_BAND:g} times outside the plausible range for the {what} "
+            f"(plausible: {text}): check the value and its unit")
+
+
+def bare_number_message(dotted: str, raw: Any, value: float, label: str | None = None
+                        ) -> str | None:
+    """The plausibility warning of a scenario file for ``raw`` given as the parameter
+    ``dotted`` (e.g. a command-line option, named ``label``): a bare number outside the
+    parameter's plausible band; ``None`` otherwise."""
+    spec = _SPECS[dotted]
+    if not _is_bare_number(raw):
+        return None
+    if label is not None:
+        spec = dataclasses.replace(spec, name=label)
+    return _band_message(spec, raw, float(value))
+
+
 def _length_text(x: float) -> str:
     """A length in the user unit that suits its size (nm, µm, mm or m)."""
     for unit, factor in (("nm", 1e-9), ("um", 1e-6), ("mm", 1e-3)):
@@ -874,7 +911,13 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
     out_of_band: set[str] = set()
     for dotted, raw in _with_table_members(given).items() if "bands" in checks else ():
         spec = _SPECS.get(dotted)
-        if spec is None or not _is_bare_number(raw) or flat.get(dotted) is None:
+        if spec is None or flat.get(dotted) is None:
+            continue
+        if not _is_bare_number(raw):
+            text = _far_band_message(spec, raw, flat[dotted])
+            if text:
+                messages.append(text)
+                out_of_band.add(dotted)
             continue
         values = flat[dotted] if isinstance(flat[dotted], tuple) else (flat[dotted],)
         raws = raw if isinstance(raw, (list, tuple)) else [raw] * len(values)

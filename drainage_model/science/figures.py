@@ -570,6 +570,18 @@ def fig6a(runs: Runs, facts: dict):
     return fig
 
 
+#: Width (s) of the linear part of a time axis that starts at 0 and spans decades.
+TIME_AXIS_LINEAR_WIDTH = 10.0
+
+
+def decades_time_axis(ax) -> None:
+    """An x axis for times from 0 over decades: ``asinh(t/w)`` (w =
+    :data:`TIME_AXIS_LINEAR_WIDTH`), linear below w and logarithmic above with a smooth
+    passage; a symlog axis switches at its threshold with a jump of ln 10 in slope, which
+    draws a kink into every curve there."""
+    ax.set_xscale("asinh", linear_width=TIME_AXIS_LINEAR_WIDTH)
+
+
 #: The paper's Hamaker constant of its Fig. 6a comparison (J) and the constant force and film
 #: thickness at the motor stop of its flat-disk Stefan-Reynolds curves.
 FIG6A_HAMAKER = 4e-19
@@ -614,7 +626,7 @@ def fig6a_vdw(runs: Runs, facts: dict):
             "contact_time_s": None if res.contact is None else float(res.contact.time - stop),
             "contact_radius_um": None if res.contact is None else float(res.contact.radius * 1e6),
             "surface_force_at_end_mN": float(res.surface_force[-1] * 1e3)}
-    ax.set_xscale("symlog", linthresh=10.0)
+    decades_time_axis(ax)
     ax.set_xlabel("time since the motor stopped $t_s$ (s)")
     ax.set_ylabel("$h(0)/h_{stop}$")
     ax.set_ylim(0.0, 1.05)

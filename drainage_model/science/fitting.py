@@ -582,6 +582,26 @@ def _fit_warnings(curves, gaps, forces, use_force, sigma_gap, sigma_force, names
     return out
 
 
+#: The coating rheology whose input each viscoelastic fit parameter is.
+_RHEOLOGY_OF = {"retardation_time": "kelvin_voigt", "relaxation_time": "standard_linear_solid"}
+
+
+def _check_rheology(names: Sequence[str], scenarios: Sequence[Any]) -> None:
+    """A viscoelastic time is fitted only where the scenario's rheology uses it (else the
+    start value would look invalid while the cause is the rheology)."""
+    for name in names:
+        needed = _RHEOLOGY_OF.get(name)
+        if needed is None:
+            continue
+        for s in scenarios:
+            rheology = getattr(s.coating, "rheology", "elastic")
+            if rheology != needed:
+                raise FitError(
+                    f"cannot fit {name}: the scenario's coating.rheology = {rheology!r} has "
+                    f"no coating.{name} (it is the input of coating.rheology = {needed!r}; "
+                    "set that rheology, and a start value, in the scenario)")
+
+
 def _check_start(specs: Sequence[FitParameter], x0_si: np.ndarray, origin: Sequence[str]) -> None:
     for s, v, where in zip(specs, x0_si, origin, strict=True):
         lo, hi = s.plausible
@@ -629,6 +649,7 @@ def fit_curves(curves: Sequence[MeasuredCurve], scenarios: Sequence[Any],
     specs = [FIT_PARAMETERS[n] for n in names]
     if "youngs_modulus" in names and any(s.coating.model == "rigid" for s in scenarios):
         raise FitError("cannot fit youngs_modulus with a rigid coating")
+    _check_rheology(names, scenarios)
     for i, (c, s) in enumerate(zip(curves, scenarios, strict=True)):
         top = float(np.max(c.central_gap))
         h0 = s.apparatus.initial_gap

@@ -135,6 +135,7 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     stats["wall_time"] = _time.perf_counter() - wall0
     stats["setup_time"] = setup_time
     stats["radial_nodes"] = sol.grid.n_nodes
+    stats["rtol"] = float(sol.rtol)  # the run's own (with an estimate, the plan's overrides)
     extra = {}
     if keep_gaps:
         extra["gap_times"] = np.asarray(gap_t)

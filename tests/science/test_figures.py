@@ -194,3 +194,33 @@ def test_committed_figures_exist_and_are_small():
         data = png.read_bytes()
         assert data.startswith(PNG_MAGIC)
         assert len(data) < MAX_PNG_BYTES
+
+
+def test_the_fig6a_time_axis_has_no_kink():
+    """Before: a symlog axis (linthresh 10 s), whose slope jumps by ln 10 at 10 s: every curve
+    of fig6a_vdw.png kinked there. The axis transform must be smooth (slope ratio across any
+    point -> 1)."""
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from drainage_model.science.figures import TIME_AXIS_LINEAR_WIDTH, decades_time_axis
+
+    fig, ax = plt.subplots()
+    try:
+        decades_time_axis(ax)
+        transform = ax.xaxis.get_transform()
+        for t in (TIME_AXIS_LINEAR_WIDTH, 1.0, 100.0):
+            d = 1e-4 * t
+            y = transform.transform(np.array([t - d, t, t + d]))
+            left, right = (y[1] - y[0]) / d, (y[2] - y[1]) / d
+            assert right / left == pytest.approx(1.0, abs=1e-3), t
+        # linear near 0, logarithmic over decades: 100 s to 1000 s is about one decade of
+        # 10 s to 100 s
+        y = transform.transform(np.array([0.0, 10.0, 100.0, 1000.0]))
+        assert y[0] == 0.0
+        assert (y[3] - y[2]) / (y[2] - y[1]) == pytest.approx(1.0, abs=0.1)
+    finally:
+        plt.close(fig)

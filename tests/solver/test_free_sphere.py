@@ -198,32 +198,57 @@ def test_dry_hertz_impact_constants_and_the_integrators_own_dissipation():
     assert all(g < 3 * rtol for g, rtol in zip(gaps, tolerances, strict=True))
 
 
-def test_cross_run_against_the_published_elastohydrodynamic_bouncing_setup():
-    """Bertin's setup (J. Fluid Mech. 2024): start at D0 = z* = (m V0^2/(E* R^(1/2)))^(2/5),
-    so that epsilon St = 2/(3 pi^2); St = 30. His algorithm re-run at its own resolution (not
-    converged: a sanity cross-run; halving its step changes these by <= 0.3 %) gives D_min =
-    -0.7715 z*, F_max = 1.0167 E* R^(1/2) z*^(3/2), min h_min = 0.0220 z*, exit speed at D = z*
-    0.5974 V0. His film is unbounded: r_max = 0.6 R here (0.1 R gives 4-12 % less)."""
-    r, v0, st = 0.01, 0.01, 30.0
+#: Bertin's code (J. Fluid Mech. 2024), converged: started stress-free (D = z*, V = -V0,
+#: p = w = 0) and extrapolated to dr, dt -> 0, pressure zero at r = 6 sqrt(R z*); uncertainty
+#: 0.1-0.2 % (min h_min at St = 100, an axial pinch: ~1 %). Derivation and the model's own
+#: values: docs/verification/free_sphere_bounce.md. Per St: D_min/z*, its time t/tau,
+#: F_max/(m V0^2/z*), min h_min/z*, max outward V/V0, and the exit speed at D = z* (e; for
+#: St = 1, no rebound: D/z* at t = 10 tau instead).
+BERTIN_CONVERGED = {
+    1.0: (0.1995, 1.557, 0.7904, 0.3190, 0.1729, 0.3790),
+    10.0: (-0.5803, 2.338, 0.8086, 0.03429, 0.5350, 0.1720),
+    100.0: (-0.8838, 2.411, 1.1587, 0.01232, 0.8828, 0.8345),
+}
+#: Tolerance of min h_min: the reference's 0.2 % (1 % at St = 100) plus this model's own
+#: under-resolution of the thinnest film at 300 nodes (measured 0.06 %, 0.5 %, 4.1 %).
+H_MIN_RTOL = {1.0: 0.01, 10.0: 0.02, 100.0: 0.06}
+
+
+@pytest.mark.parametrize("st", sorted(BERTIN_CONVERGED))
+def test_cross_run_against_bertins_converged_bouncing_values(st):
+    """Bertin's setup: D0 = z* = (m V0^2/(E* R^(1/2)))^(2/5), so that epsilon St = 2/(3 pi^2),
+    on his domain (p = 0 at r = 6 sqrt(R z*); 12 sqrt(R z*) moves e at St = 10 from 0.172 to
+    0.151, 3 sqrt(R z*) to 0.244: another domain compares nothing). Measured at 300 nodes,
+    rtol 1e-6: within 0.15 % of the converged values (h_min: see H_MIN_RTOL); the tolerance
+    0.5 % is the reference's 0.2 % plus the model's discretisation."""
+    r, v0 = 0.01, 0.01
     m = 4 / 3 * math.pi * r**3 * 1000.0
     e_star = 1e6 / 0.75
     z = (m * v0**2 / (e_star * math.sqrt(r))) ** 0.4
     eta = m * v0 / (6 * math.pi * r**2 * st)
     eps = sfr.dsh_elasticity_parameter(eta, v0, r, e_star, z)
     assert eps * st == pytest.approx(2 / (3 * math.pi**2), rel=1e-12)
+    end = 10.0 if st == 1.0 else 8.0  # St = 1 does not rebound: D at 10 tau instead
     sc = Scenario(geometry=Geometry(sphere_radius=r),
                   coating=Coating(model="half_space", youngs_modulus=1e6, poisson_ratio=0.5),
                   fluid=Fluid(viscosity=eta, shifted_plane=0.0),
                   apparatus=Apparatus(spring_constant=None, initial_gap=z, mass=m,
                                       initial_velocity=v0),
-                  protocol=Protocol(drive_velocity=0.0, end_time=8 * z / v0,
+                  protocol=Protocol(drive_velocity=0.0, end_time=end * z / v0,
                                     output_interval=0.005 * z / v0),
                   numerics=Numerics(radial_nodes=300, rtol=1e-6, on_contact="continue",
-                                    outer_radius=0.6 * r))
+                                    outer_radius=6.0 * math.sqrt(r * z)))
     res = simulate(sc, error_estimate=False)
     rb = res.rebound
-    assert rb.least_separation / z == pytest.approx(-0.7715, rel=0.01)  # measured -0.7719
-    f_scale = e_star * math.sqrt(r) * z**1.5
-    assert res.hydrodynamic_force.max() / f_scale == pytest.approx(1.0167, rel=0.01)  # 1.0138
-    assert rb.minimum_gap / z == pytest.approx(0.0220, rel=0.03)  # 0.0216
-    assert -rb.exit_velocity / v0 == pytest.approx(0.5974, rel=0.01)  # 0.5980
+    d_min, t_min, f_max, h_min, v_out, last = BERTIN_CONVERGED[st]
+    f_scale = m * v0**2 / z
+    assert rb.least_separation / z == pytest.approx(d_min, rel=5e-3)
+    assert rb.turning_time * v0 / z == pytest.approx(t_min, rel=5e-3)
+    assert res.hydrodynamic_force.max() / f_scale == pytest.approx(f_max, rel=5e-3)
+    assert rb.minimum_gap / z == pytest.approx(h_min, rel=H_MIN_RTOL[st])
+    assert -res.series["sphere_velocity"].min() / v0 == pytest.approx(v_out, rel=5e-3)
+    if st == 1.0:
+        assert not math.isfinite(rb.exit_velocity)  # no exit within 10 tau
+        assert res.separation[-1] / z == pytest.approx(last, rel=5e-3)
+    else:
+        assert rb.restitution == pytest.approx(last, rel=5e-3)

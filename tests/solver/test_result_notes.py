@@ -86,6 +86,18 @@ def test_contact_under_prescribed_motion_reports_no_negative_gap():
     assert -1e-18 < res.extra.get("clamped_gap", 0.0) <= 0.0
 
 
+def test_stats_name_the_rtol_without_an_error_estimate():
+    """Before: stats["rtol"] was set only by the accuracy plan (error_estimate=True)."""
+    res = simulate(prescribed("rigid", hs=0.0, end=2.0, nodes=40), error_estimate=False)
+    assert res.stats["radial_nodes"] == 40
+    from drainage_model.solver.numerics_plan import rtol_for
+
+    assert res.stats["rtol"] == rtol_for(prescribed("rigid", hs=0.0, end=2.0, nodes=40))
+    given = prescribed("rigid", hs=0.0, end=2.0, nodes=40)
+    given = dc.replace(given, numerics=dc.replace(given.numerics, rtol=1e-5))
+    assert simulate(given, error_estimate=False).stats["rtol"] == 1e-5
+
+
 # --------------------------------------------------------------------- unreached profiles
 def test_profiles_after_contact_are_recorded_as_not_reached():
     """Before: the profiles at 40 s and 59 s were dropped without a word."""
