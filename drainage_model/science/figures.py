@@ -579,7 +579,15 @@ def decades_time_axis(ax) -> None:
     :data:`TIME_AXIS_LINEAR_WIDTH`), linear below w and logarithmic above with a smooth
     passage; a symlog axis switches at its threshold with a jump of ln 10 in slope, which
     draws a kink into every curve there."""
+    from matplotlib import ticker
+
     ax.set_xscale("asinh", linear_width=TIME_AXIS_LINEAR_WIDTH)
+    decades = TIME_AXIS_LINEAR_WIDTH * 10.0 ** np.arange(8)  # 0, 10 s, 100 s, ... labelled
+    ax.xaxis.set_major_locator(ticker.FixedLocator(np.concatenate([[0.0], decades])))
+    ax.xaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+    ax.xaxis.set_minor_locator(ticker.FixedLocator(np.concatenate(
+        [np.arange(1.0, 10.0) * TIME_AXIS_LINEAR_WIDTH / 10.0]
+        + [np.arange(2.0, 10.0) * d for d in decades])))
 
 
 #: The paper's Hamaker constant of its Fig. 6a comparison (J) and the constant force and film
