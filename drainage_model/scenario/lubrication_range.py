@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["LUBRICATION_GAP_TO_RADIUS", "MAX_GAP_TO_RADIUS", "gap_range_message",
-           "initial_gap_message", "lubrication_error"]
+           "initial_gap_message", "length_text", "lubrication_error"]
 
 #: Up to this h/R the lubrication error is at most 1.9 % (:func:`lubrication_error`): no note.
 LUBRICATION_GAP_TO_RADIUS = 0.01
@@ -52,6 +52,16 @@ def lubrication_error(gap_to_radius: float) -> float:
     return x * (math.log(1.0 / x) / 5.0 + _COX_BRENNER_CONSTANT)
 
 
+def length_text(x: float) -> str:
+    """A length in the user unit that suits its size (nm, µm, mm or m)."""
+    from .units import format_quantity  # units stays off the import path of parameters
+
+    for unit, factor in (("nm", 1e-9), ("um", 1e-6), ("mm", 1e-3)):
+        if abs(x) < 1000 * factor:
+            return format_quantity(x, unit)
+    return format_quantity(x, "m")
+
+
 def _percent(x: float) -> str:
     return f"{100.0 * x:.2g} %"
 
@@ -64,7 +74,7 @@ def initial_gap_message(scenario: Any) -> str | None:
     ratio = h0 / R
     if ratio <= LUBRICATION_GAP_TO_RADIUS:
         return None
-    return (f"apparatus.initial_gap = {h0 * 1e9:.6g} nm is {ratio:.3g} geometry.sphere_radius "
+    return (f"apparatus.initial_gap = {length_text(h0)} is {ratio:.3g} geometry.sphere_radius "
             f"(above {LUBRICATION_GAP_TO_RADIUS:g} R): the lubrication approximation's force "
             f"error is about {_percent(lubrication_error(ratio))} at the start (O(h/R), Cox & "
             f"Brenner 1967), falling as the gap closes; scenarios above "
@@ -92,6 +102,6 @@ def gap_range_message(scenario: Any, time: np.ndarray, gap: np.ndarray) -> str |
               f"; above {MAX_GAP_TO_RADIUS:g} R the model no longer serves (thin-film "
               "pressure spreads to the sphere's size): read the later rows as qualitative")
     return (f"the central gap left the lubrication range (h <= {LUBRICATION_GAP_TO_RADIUS:g} R "
-            f"= {LUBRICATION_GAP_TO_RADIUS * R * 1e9:.6g} nm) by t = {float(time[i]):.6g} s and "
-            f"reached {top * 1e9:.6g} nm = {ratio:.3g} R: the lubrication force error there is "
+            f"= {length_text(LUBRICATION_GAP_TO_RADIUS * R)}) by t = {float(time[i]):.6g} s "
+            f"and reached {length_text(top)} = {ratio:.3g} R: the lubrication force error there is "
             f"about {_percent(lubrication_error(ratio))} (O(h/R)){serves}")

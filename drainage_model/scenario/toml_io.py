@@ -101,6 +101,7 @@ else:  # pragma: no cover - Python 3.10
 
 from .errors import ParameterError, PlausibilityWarning, ScenarioFileError, format_value
 from .lubrication_range import initial_gap_message
+from .lubrication_range import length_text as _length_text
 from .parameters import (
     PRONY_MAX_TERMS,
     SECTIONS,
@@ -108,7 +109,7 @@ from .parameters import (
     Scenario,
     drive_velocity_beside_program,
 )
-from .units import DIMENSIONS, format_quantity, to_si, unit_factor
+from .units import DIMENSIONS, to_si, unit_factor
 
 __all__ = [
     "ParameterSpec",
@@ -816,14 +817,6 @@ def bare_number_message(dotted: str, raw: Any, value: float, label: str | None =
     if label is not None:
         spec = dataclasses.replace(spec, name=label)
     return _band_message(spec, raw, float(value))
-
-
-def _length_text(x: float) -> str:
-    """A length in the user unit that suits its size (nm, µm, mm or m)."""
-    for unit, factor in (("nm", 1e-9), ("um", 1e-6), ("mm", 1e-3)):
-        if abs(x) < 1000 * factor:
-            return format_quantity(x, unit)
-    return format_quantity(x, "m")
 
 
 def _ignored_force_keys(scenario: Scenario, given: Mapping[str, Any]) -> list[str]:

@@ -118,7 +118,7 @@ def test_a_colloidal_probe_start_runs_with_a_warning_of_its_error(tmp_path):
     s, messages = caught(load_scenario, write(tmp_path, AFM))
     assert s.apparatus.initial_gap == pytest.approx(500e-9)
     assert len(messages) == 1, messages
-    assert "apparatus.initial_gap = 500 nm is 0.05 geometry.sphere_radius" in messages[0]
+    assert "apparatus.initial_gap = 500.0 nm is 0.05 geometry.sphere_radius" in messages[0]
     assert "force error is about 7.9 %" in messages[0]
     # within 0.01 R: no warning (the paper's scene is h0/R = 1e-4)
     _, quiet = caught(load_scenario, write(tmp_path, '[geometry]\nsphere_radius = "1 mm"\n'
@@ -144,8 +144,8 @@ def test_a_gap_that_leaves_the_range_during_a_run_is_reported():
     inside = np.linspace(500e-9, 900e-9, 5)
     assert gap_range_message(s, t, inside) is None
     out = gap_range_message(s, t, np.linspace(500e-9, 2.5e-6, 5))
-    assert out.startswith("the central gap left the lubrication range (h <= 0.01 R = 1000 nm)"
-                          " by t = 0.5 s and reached 2500 nm = 0.025 R")
+    assert out.startswith("the central gap left the lubrication range (h <= 0.01 R = 1.000 µm)"
+                          " by t = 0.5 s and reached 2.500 µm = 0.025 R")
     assert "error there is about 4.3 %" in out and "no longer serves" not in out
     far = gap_range_message(s, t, np.linspace(500e-9, 0.72, 5))  # a free sphere pulled away
     assert "above 0.1 R the model no longer serves" in far
