@@ -644,16 +644,16 @@ def _check_distances(scenario: Scenario, text: str, distances) -> None:
     naming ``--distances`` (not the scenario's initial_gap, which the user did not set)."""
     import dataclasses as dc
 
+    from .scenario.errors import PlausibilityWarning
+    from .scenario.lubrication_range import initial_gap_message
+
     parts = [p.strip() for p in text.replace("..", ",").split(":")[0].split(",") if p.strip()]
     for part in parts:
+        if _is_float(part):
+            _warn_bare("apparatus.initial_gap", part, float(part), "--distances")
+    for d in sorted(distances, reverse=True):
         try:
-            value = float(part)
-        except ValueError:
-            continue
-        _warn_bare("apparatus.initial_gap", part, value, "--distances")
-    for d in distances:
-        try:
-            dc.replace(scenario, apparatus=dc.replace(scenario.apparatus, initial_gap=d))
+            held = dc.replace(scenario, apparatus=dc.replace(scenario.apparatus, initial_gap=d))
         except ParameterError as exc:
             if exc.name != "apparatus.initial_gap":
                 raise
@@ -662,6 +662,10 @@ def _check_distances(scenario: Scenario, text: str, distances) -> None:
             raise CommandError(
                 f"--distances = {text!r} is invalid: the distance {format_quantity(d, 'm')} "
                 f"is the start gap of a run and {exc.requirement}{bare}") from None
+        if d == max(distances):  # the largest distance has the largest lubrication error
+            note = initial_gap_message(held)
+            if note:
+                warnings.warn(PlausibilityWarning(f"--distances: {note}"), stacklevel=2)
 
 
 def _is_float(text: str) -> bool:

@@ -66,6 +66,13 @@ def test_dynamic_distances_beyond_the_range_blame_the_option(capsys, monkeypatch
     assert "error: --distances = '50' is invalid: the distance 50.00 m is the start gap" in err
     assert 'a bare number is metres: write the unit, e.g. "50 nm"' in err
     assert "apparatus.initial_gap = 50" not in err
+    # a distance above 0.01 R runs, with the lubrication warning a scenario file gets
+    assert cli.main(["dynamic", "examples/fig4b.toml", "--distances", "1 um, 250 um",
+                     "--frequency", "10 Hz", "--amplitude", "1 nm", "--method", "frequency",
+                     "-q"]) == 0
+    err = capsys.readouterr().err
+    assert "warning: --distances: apparatus.initial_gap = 250.0 µm is 0.0131 geometry." in err
+    assert "force error is about 2.4 %" in err
 
 
 def test_the_fmu_names_its_drive_velocity_input():
