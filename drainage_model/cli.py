@@ -76,9 +76,12 @@ def _load(path: str | None) -> Scenario:
     return load_scenario(path)
 
 
-def _length_arg(text: str, option: str, *, positive: bool = True) -> float:
+def _length_arg(text: str, option: str, *, positive: bool = True,
+                like: str | None = None) -> float:
     """A command-line length (``"0.05 nm"``; a bare number is SI, metres, as in scenario
-    files); with ``positive`` it must be finite and > 0 (the error names ``option``)."""
+    files); with ``positive`` it must be finite and > 0 (the error names ``option``). ``like``
+    (a dotted scenario parameter): a bare number outside its plausible band warns as it does
+    in a scenario file (``--radius 3.175`` is 3.175 m)."""
     from .scenario.units import to_si
 
     value: Any = text
@@ -89,7 +92,19 @@ def _length_arg(text: str, option: str, *, positive: bool = True) -> float:
     v = to_si(value, "length", option)
     if positive and not (v > 0 and v < float("inf")):
         raise CommandError(f"{option} = {text!r} is invalid: must be a length > 0")
+    if like is not None:
+        _warn_bare(like, text, v, option)
     return v
+
+
+def _warn_bare(dotted: str, text: str, value: float, option: str) -> None:
+    """A :class:`PlausibilityWarning` for a bare number outside ``dotted``'s band."""
+    from .scenario.errors import PlausibilityWarning
+    from .scenario.toml_io import bare_number_message
+
+    message = bare_number_message(dotted, text, value, label=option)
+    if message:
+        warnings.warn(PlausibilityWarning(message), stacklevel=3)
 
 
 def _with_accuracy(scenario: Scenario, text: str) -> Scenario:
@@ -350,6 +365,15 @@ def format_summary(result: Any) -> str:
     return "\n".join(lines)
 
 
+def _warn_gap_range(scenario, result) -> None:
+    """A :class:`RunWarning` if the run's central gap left the lubrication range."""
+    from .scenario.lubrication_range import gap_range_message
+
+    text = gap_range_message(scenario, result.time, result.central_gap)
+    if text:
+        warnings.warn(RunWarning(text), stacklevel=2)
+
+
 # ------------------------------------------------------------------------------ commands
 def cmd_run(args: argparse.Namespace) -> int:
     """``drainage run``: simulate and summarise; warn about profile times not reached."""
@@ -374,6 +398,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     unreached = getattr(result, "unreached_profiles_message", None)
     if callable(unreached) and unreached():
         warnings.warn(RunWarning(unreached()), stacklevel=1)
+    _warn_gap_range(scenario, result)
     written = []
     if out.root is not None:
         from .scenario.csv_io import write_profiles, write_timeseries
@@ -575,8 +600,8 @@ def cmd_indent(args: argparse.Namespace) -> int:
         write_indentation_json,
     )
 
-    radius = _length_arg(args.radius, "--radius")
-    thickness = _length_arg(args.thickness, "--thickness")
+    radius = _length_arg(args.radius, "--radius", like="geometry.sphere_radius")
+    thickness = _length_arg(args.thickness, "--thickness", like="coating.thickness")
     out = OutputDir(args.output)
     out.check()
     if out.root is not None and args.plot:
@@ -613,6 +638,44 @@ def _dynamic_at(scenario, frequency: float, amplitude: float, distances, method:
                             distances=distances, method=method)
 
 
+def _check_distances(scenario: Scenario, text: str, distances) -> None:
+    """Each ``--distances`` value is the start gap of a run: bare numbers are warned about
+    as ``apparatus.initial_gap`` is in a file, and a gap the scenario refuses is an error
+    naming ``--distances`` (not the scenario's initial_gap, which the user did not set)."""
+    import dataclasses as dc
+
+    from .scenario.errors import PlausibilityWarning
+    from .scenario.lubrication_range import initial_gap_message
+
+    parts = [p.strip() for p in text.replace("..", ",").split(":")[0].split(",") if p.strip()]
+    for part in parts:
+        if _is_float(part):
+            _warn_bare("apparatus.initial_gap", part, float(part), "--distances")
+    for d in sorted(distances, reverse=True):
+        try:
+            held = dc.replace(scenario, apparatus=dc.replace(scenario.apparatus, initial_gap=d))
+        except ParameterError as exc:
+            if exc.name != "apparatus.initial_gap":
+                raise
+            bare = " (a bare number is metres: write the unit, e.g. \"50 nm\")" if any(
+                _is_float(p) for p in parts) else ""
+            raise CommandError(
+                f"--distances = {text!r} is invalid: the distance {format_quantity(d, 'm')} "
+                f"is the start gap of a run and {exc.requirement}{bare}") from None
+        if d == max(distances):  # the largest distance has the largest lubrication error
+            note = initial_gap_message(held)
+            if note:
+                warnings.warn(PlausibilityWarning(f"--distances: {note}"), stacklevel=2)
+
+
+def _is_float(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def cmd_dynamic(args: argparse.Namespace) -> int:
     """``drainage dynamic``: G', G'' vs distance under a small oscillation; several
     frequencies run on Dask (``--workers``) like ``drainage sweep``."""
@@ -628,6 +691,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
         distances = parse_distances(args.distances)
     except ParameterError as exc:
         raise CommandError(str(exc)) from None
+    _check_distances(scenario, args.distances, distances)
     for f in freqs:
         if not (f > 0 and math.isfinite(f)):
             raise CommandError(f"--frequency = {f!r} Hz is invalid: must be > 0")

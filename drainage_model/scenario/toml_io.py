@@ -100,8 +100,16 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 from .errors import ParameterError, PlausibilityWarning, ScenarioFileError, format_value
-from .parameters import PRONY_MAX_TERMS, SECTIONS, Oscillation, Scenario
-from .units import DIMENSIONS, format_quantity, to_si, unit_factor
+from .lubrication_range import initial_gap_message
+from .lubrication_range import length_text as _length_text
+from .parameters import (
+    PRONY_MAX_TERMS,
+    SECTIONS,
+    Oscillation,
+    Scenario,
+    drive_velocity_beside_program,
+)
+from .units import DIMENSIONS, to_si, unit_factor
 
 __all__ = [
     "ParameterSpec",
@@ -113,6 +121,7 @@ __all__ = [
     "save_scenario",
     "flatten_scenario",
     "scenario_from_flat",
+    "bare_number_message",
     "plausibility_messages",
     "warn_implausible",
 ]
@@ -193,7 +202,8 @@ def _table_specs(section: str, f: dataclasses.Field, cls: type) -> dict[str, Par
             name=dotted, section=section, key=f"{f.name}.{member.name}", kind="quantity",
             dimension=dim, unit=DIMENSIONS.get(dim, dim or ""), optional=True, choices=(),
             description=member.metadata.get("doc", "") + f" (none: no {f.name})",
-            default=None)
+            default=None, plausible=member.metadata.get("plausible"),
+            unit_hint=member.metadata.get("unit_hint", ""))
     return out
 
 
@@ -483,6 +493,10 @@ def _scenario_from_dict(data: Mapping[str, Any], default_name: str | None,
             _coating_fill(converted)
         if section == "protocol":
             _resolve_trajectory(converted, base_dir)
+            program = next((k for k in _PROGRAM_KEYS if converted.get(k)), None)
+            if program is not None and "drive_velocity" in table:
+                raise drive_velocity_beside_program(table["drive_velocity"],
+                                                    f"protocol.{program}")
         if section == "protocol" and kwargs["apparatus"].spring_constant is None and not any(
                 converted.get(k) for k in _PROGRAM_KEYS):
             # a sphere on no spring has no motor: an omitted drive velocity is 0 (the default
@@ -769,12 +783,40 @@ def _band_message(spec: ParameterSpec, raw: Any, value: float) -> str | None:
     return message + "; write the unit to silence this warning"
 
 
-def _length_text(x: float) -> str:
-    """A length in the user unit that suits its size (nm, µm, mm or m)."""
-    for unit, factor in (("nm", 1e-9), ("um", 1e-6), ("mm", 1e-3)):
-        if abs(x) < 1000 * factor:
-            return format_quantity(x, unit)
-    return format_quantity(x, "m")
+#: A value written with its unit is warned about only this far outside its plausible band:
+#: a unit makes a slip unlikely, but "4e10 J" for a Hamaker constant (1e27 times the band) is
+#: no physical value, and the solver's failure on it would not name the parameter.
+FAR_OUTSIDE_BAND = 1e3
+
+
+def _far_band_message(spec: ParameterSpec, raw: Any, value: Any) -> str | None:
+    """The warning for a value with a unit more than :data:`FAR_OUTSIDE_BAND` times outside
+    its parameter's plausible band (``None`` within, for 0, or without a band)."""
+    if spec.plausible is None or not isinstance(raw, str) or isinstance(value, bool) or \
+            not isinstance(value, numbers.Real):
+        return None
+    lo, hi, text = spec.plausible
+    size = abs(float(value))
+    if size == 0.0 or not math.isfinite(size) or \
+            lo / FAR_OUTSIDE_BAND <= size <= hi * FAR_OUTSIDE_BAND:
+        return None
+    what = spec.description.split(" (")[0]
+    return (f"{spec.name} = {format_value(raw)} ({format_value(float(value), spec.unit)}) is "
+            f"more than {FAR_OUTSIDE_BAND:g} times outside the plausible range for the {what} "
+            f"(plausible: {text}): check the value and its unit")
+
+
+def bare_number_message(dotted: str, raw: Any, value: float, label: str | None = None
+                        ) -> str | None:
+    """The plausibility warning of a scenario file for ``raw`` given as the parameter
+    ``dotted`` (e.g. a command-line option, named ``label``): a bare number outside the
+    parameter's plausible band; ``None`` otherwise."""
+    spec = _SPECS[dotted]
+    if not _is_bare_number(raw):
+        return None
+    if label is not None:
+        spec = dataclasses.replace(spec, name=label)
+    return _band_message(spec, raw, float(value))
 
 
 def _ignored_force_keys(scenario: Scenario, given: Mapping[str, Any]) -> list[str]:
@@ -833,7 +875,7 @@ def _ignored_rheology_keys(scenario: Scenario, given: Mapping[str, Any]) -> list
     return messages
 
 
-PLAUSIBILITY_CHECKS = ("bands", "ignored", "times")
+PLAUSIBILITY_CHECKS = ("bands", "ignored", "times", "lubrication")
 
 
 def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
@@ -850,16 +892,25 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
       under prescribed motion, ``surface_forces.retardation_length`` or ``equilibrium_gap``
       without a Hamaker constant;
     * ``"times"``: ``protocol.motor_stop_time`` at or after ``protocol.end_time`` (the motor
-      never stops within the run), when either key is given.
+      never stops within the run), when either key is given;
+    * ``"lubrication"``: a start gap above 0.01 R, with the estimated error of the
+      lubrication approximation there (:func:`~drainage_model.scenario.lubrication_range.
+      initial_gap_message`), whether given or not.
 
     ``checks`` selects which of these run (default: all).
     """
     messages: list[str] = []
     flat = flatten_scenario(scenario)
     out_of_band: set[str] = set()
-    for dotted, raw in given.items() if "bands" in checks else ():
+    for dotted, raw in _with_table_members(given).items() if "bands" in checks else ():
         spec = _SPECS.get(dotted)
-        if spec is None or not _is_bare_number(raw) or flat.get(dotted) is None:
+        if spec is None or flat.get(dotted) is None:
+            continue
+        if not _is_bare_number(raw):
+            text = _far_band_message(spec, raw, flat[dotted])
+            if text:
+                messages.append(text)
+                out_of_band.add(dotted)
             continue
         values = flat[dotted] if isinstance(flat[dotted], tuple) else (flat[dotted],)
         raws = raw if isinstance(raw, (list, tuple)) else [raw] * len(values)
@@ -911,7 +962,23 @@ def plausibility_messages(scenario: Scenario, given: Mapping[str, Any], *,
             f"protocol.motor_stop_time = {format_value(pr.motor_stop_time, 's')} is not "
             f"before protocol.end_time = {end}: the motor never stops within the run (a stop "
             f"takes effect in [0, {end}))")
+    if "lubrication" in checks:
+        text = initial_gap_message(scenario)
+        if text:
+            messages.append(text)
     return messages
+
+
+def _with_table_members(given: Mapping[str, Any]) -> dict[str, Any]:
+    """``given`` plus the members of a table given whole (``protocol.oscillation = {phase =
+    90}`` also as ``protocol.oscillation.phase``), so that the bands check reaches them."""
+    out = dict(given)
+    for dotted, raw in given.items():
+        if isinstance(raw, Mapping) and _SPECS.get(dotted) is not None and \
+                _SPECS[dotted].kind in _TABLE_KINDS:
+            for key, value in raw.items():
+                out.setdefault(f"{dotted}.{key}", value)
+    return out
 
 
 def warn_implausible(scenario: Scenario, given: Mapping[str, Any], *,
