@@ -31,8 +31,8 @@ import numpy as np
 from ..scenario.parameters import DEFAULT_CONTACT_ZONE_DEPTH
 from .result import ErrorEstimate, Result
 
-__all__ = ["ATOL_FLOOR_FACTOR", "COMPANION_RTOL_FACTOR", "RICHARDSON_DIVISOR", "ZONE_DEPTH",
-           "nodes_for", "richardson_estimate"]
+__all__ = ["ATOL_FLOOR_FACTOR", "COMPANION_RTOL_FACTOR", "RICHARDSON_DIVISOR", "STEP_SAMPLES",
+           "ZONE_DEPTH", "nodes_for", "richardson_estimate"]
 
 #: The default contact zone: h <= min h + ZONE_DEPTH (m).
 ZONE_DEPTH = DEFAULT_CONTACT_ZONE_DEPTH
@@ -43,6 +43,10 @@ COMPANION_RTOL_FACTOR = 4.0
 RICHARDSON_DIVISOR = 3.0
 #: The time error that does not scale with rtol (the atol floor), in units of atol.
 ATOL_FLOOR_FACTOR = 2.0
+#: A pair is compared at up to 2 x this many of the first run's accepted steps (the second
+#: run evaluated there by its dense output), besides the output and profile times: the
+#: samples follow the integrator (dense near a contact), not the output interval.
+STEP_SAMPLES = 100
 
 
 def _shared_nodes(r_fine: np.ndarray, r_coarse: np.ndarray) -> np.ndarray:
@@ -62,38 +66,45 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
     ``COMPANION_RTOL_FACTOR`` times its tolerance.
 
     Both results must carry their nodal gaps (``run_protocol(..., keep_gaps=True)``); the
-    comparison uses the times both runs reached (a contact ends a run early). The contact
-    zone is ``h <= min h + zone_depth`` at each time.
+    comparison uses the sample times both runs reached (a contact ends a run early): the
+    output and profile times and the samples of :func:`~.protocol_run.run_protocol` (one
+    run's accepted steps, the other run evaluated there), so that it does not depend on the
+    output interval. The contact zone is ``h <= min h + zone_depth`` at each time.
+    ``samples`` of the estimate counts the times compared after t = 0; with none (the
+    initial state is the same in both runs) nothing was compared and ``met`` is False.
     """
     idx = _shared_nodes(r_fine, r_coarse)
     tf, tc = fine.extra["gap_times"], coarse.extra["gap_times"]
     t_cut, contact_err = _contact_window(fine, coarse)
     common, i_f, i_c = np.intersect1d(tf[tf <= t_cut], tc[tc <= t_cut], return_indices=True)
     if common.size == 0:
-        raise ValueError("the fine and the companion run share no output time")
+        raise ValueError("the fine and the companion run share no sample time")
+    # t = 0 is the initial state, the same in both runs by construction: no comparison
+    compared = int(np.count_nonzero(common > 0.0))
     floor = ATOL_FLOOR_FACTOR * atol
     Hf = fine.extra["gaps"][i_f]  # (times, N+1)
     on_shared = Hf[:, idx]
     err = np.abs(on_shared - coarse.extra["gaps"][i_c]) / RICHARDSON_DIVISOR + floor
     zone = on_shared <= Hf.min(axis=1, keepdims=True) + zone_depth
     profile = float(np.max(np.where(zone, err, 0.0)))
+    # h(0) and min h at the same samples (node 0 is r = 0; both grids share it)
+    Hc = coarse.extra["gaps"][i_c]
+    central = float(np.max(np.abs(Hf[:, 0] - Hc[:, 0]))) / RICHARDSON_DIVISOR
+    least = float(np.max(np.abs(Hf.min(axis=1) - Hc.min(axis=1)))) / RICHARDSON_DIVISOR
 
-    # scalar series at the output times both runs have
+    # the force at the output times both runs have (it is not sampled)
     _, o_f, o_c = np.intersect1d(fine.time[fine.time <= t_cut], coarse.time[coarse.time <= t_cut],
                                  return_indices=True)
-
-    def series(name: str) -> float:
-        a, b = getattr(fine, name)[o_f], getattr(coarse, name)[o_c]
-        return float(np.max(np.abs(a - b))) / RICHARDSON_DIVISOR if a.size else 0.0
-
+    a, b = fine.hydrodynamic_force[o_f], coarse.hydrodynamic_force[o_c]
+    f_diff = float(np.max(np.abs(a - b))) / RICHARDSON_DIVISOR if a.size else 0.0
     f_max = float(np.max(np.abs(fine.hydrodynamic_force))) if fine.time.size else 0.0
-    force = series("hydrodynamic_force") / f_max if f_max > 0 else 0.0
-    return ErrorEstimate(central_gap=series("central_gap") + floor,
-                         minimum_gap=series("minimum_gap") + floor, profile=profile,
-                         force=force, accuracy=float(accuracy), met=bool(profile <= accuracy),
+    force = f_diff / f_max if f_max > 0 else 0.0
+    return ErrorEstimate(central_gap=central + floor, minimum_gap=least + floor, profile=profile,
+                         force=force, accuracy=float(accuracy),
+                         met=bool(compared > 0 and profile <= accuracy),
                          method="richardson", companion_nodes=int(r_coarse.size),
                          rtol=float(rtol), companion_rtol=float(companion_rtol),
-                         contact_time=contact_err)
+                         contact_time=contact_err, samples=compared)
 
 
 #: Output times closer to a contact than this many times the two runs' difference in contact

@@ -33,6 +33,7 @@ import numpy as np
 from ..physics.radial_grid import RadialGrid, stretched_grid, zone_grid
 from .error_estimate import (
     COMPANION_RTOL_FACTOR,
+    STEP_SAMPLES,
     nodes_for,
     richardson_estimate,
 )
@@ -139,10 +140,11 @@ def rtol_for(scenario) -> float:
 
 
 def _pilot_scenario(scenario):
+    """The scenario the pilot pair runs: PILOT_OUTPUTS output times and no profiles, so that
+    the plan does not depend on the user's output interval or profile times."""
     pr = scenario.protocol
-    interval = max(pr.output_interval, pr.end_time / PILOT_OUTPUTS)
     return dc.replace(scenario, protocol=dc.replace(pr, profile_times=(),
-                                                    output_interval=interval))
+                                                    output_interval=pr.end_time / PILOT_OUTPUTS))
 
 
 def _zone_radius(result, r: np.ndarray, depth: float) -> float:
@@ -226,14 +228,17 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
         pair = ((PILOT_PANELS, pilot_rtol),
                 (PILOT_PANELS // 2, COMPANION_RTOL_FACTOR * pilot_rtol))
         grids, runs = [], []
-        for panels, rtol in pair:
+        for panels, rtol in pair:  # the second run sampled at the first one's steps
             g = zone_grid(r_max, panels, zone0, ZONE_FRACTION)
             sol = make_solver(pilot, grid=g, rtol=rtol)
-            runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True))
+            samples = runs[0].extra["gap_times"] if runs else None
+            runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True,
+                                     sample_times=samples,
+                                     sample_steps=0 if runs else STEP_SAMPLES))
             grids.append(g)
         est = richardson_estimate(runs[0], runs[1], r_fine=grids[0].r, r_coarse=grids[1].r,
                                   atol=0.0, accuracy=nm.accuracy, zone_depth=depth)
-        error = est.profile
+        error = est.profile if est.compared else None  # nothing compared: plan blind
         zone = max(_zone_radius(runs[0], grids[0].r, depth), 0.5 * zone0)
         deformation = runs[0].central_deformation
         pilot_deformation = float(np.max(np.abs(deformation))) if deformation.size else 0.0

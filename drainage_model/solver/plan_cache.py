@@ -12,7 +12,8 @@ bit (tested); only ``pilot_wall_time`` is the look-up's.
 Key: the sha256 of a canonical text of :data:`FORMAT_VERSION`, the sha256 of every source file
 of the scenario, physics and solver subpackages (any code change misses), the numpy/scipy
 versions, machine and CPU features (:func:`~drainage_model.physics.elastic_disk_cache.library_key`),
-the scenario's ``repr`` without its name (exact floats) and, for a recorded trajectory, the
+the scenario's ``repr`` without its name, output interval and profile times (exact floats;
+the plan does not depend on them) and, for a recorded trajectory, the
 sha256 of the file's bytes (a scenario whose trajectory cannot be read is not cached).
 
 Format: ``np.savez`` without pickle, members ``key`` (the canonical text), ``grid`` and
@@ -38,7 +39,7 @@ from ..physics.radial_grid import RadialGrid
 __all__ = ["FORMAT_VERSION", "clear_memory", "load_plan", "plan_key", "store_plan"]
 
 #: Layout of the entries; bump when the members or the key text change.
-FORMAT_VERSION = 2
+FORMAT_VERSION = 3
 _SUBDIR = "plans"
 _MEMBERS = frozenset({"key", "grid", "companion", "numbers", "origin"})
 _LE_F8 = np.dtype("<f8")
@@ -68,7 +69,11 @@ def _code_key() -> str:
 def plan_key(scenario) -> str | None:
     """Canonical key text of ``scenario``'s plan, or ``None`` when it cannot be cached."""
     try:
-        text = repr(dc.replace(scenario, name="-"))  # the name does not change the plan
+        # the name does not change the plan, nor do the output and profile times (the pilot
+        # pair runs on its own output times, without profiles)
+        pr = scenario.protocol
+        text = repr(dc.replace(scenario, name="-", protocol=dc.replace(
+            pr, output_interval=pr.end_time, profile_times=())))
         trajectory = getattr(scenario.protocol, "trajectory", None)
         extra = ""
         if trajectory is not None:

@@ -25,17 +25,29 @@ __all__ = ["run_protocol"]
 def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
                  progress: Callable[[float, float], None] | None = None,
                  track_shape: bool = False, min_dimple_depth: float = 1e-12,
-                 keep_gaps: bool = False) -> Result:
+                 keep_gaps: bool = False, sample_times: np.ndarray | None = None,
+                 sample_steps: int = 0) -> Result:
     """Integrate ``sol`` (already built for ``scenario``) over the protocol; ``wall0`` is the
     ``perf_counter`` time the run started (its set-up, ``setup_time`` s, included).
 
     ``keep_gaps=True`` also stores the nodal gap h(r_i) at every output and profile time in
     ``result.extra["gap_times"]`` and ``result.extra["gaps"]`` (what an error estimate
-    compares)."""
+    compares), and at the *samples* of the run, which do not depend on the output interval:
+    the ``sample_times`` given (from the integrator's dense output: the step sequence does
+    not change) and up to ``2 * sample_steps`` of the accepted steps (:class:`_StepSampler`),
+    so that a pair of runs is compared where the integrator worked (near a contact)."""
     pr = scenario.protocol
     t_out = output_times(pr.end_time, pr.output_interval)
     t_prof = np.asarray(sorted(pr.profile_times), dtype=float)
     t_all = np.union1d(t_out, t_prof)
+    t_samples = np.empty(0)
+    if keep_gaps and sample_times is not None:
+        t_samples = np.asarray(sample_times, dtype=float)
+        t_samples = t_samples[(t_samples >= 0.0) & (t_samples <= pr.end_time)]
+        t_all = np.union1d(t_all, t_samples)
+    steps = _StepSampler(sol, sample_steps, progress) if keep_gaps and sample_steps else None
+    if steps is not None:
+        progress = steps
     breaks = [pr.end_time]
     stop_t = pr.motor_stop_time
     # a motor program (segments or a recorded trajectory): its breakpoints are
@@ -77,6 +89,7 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
         energies.append(sol.energy.copy())
     times = np.asarray(times)
     is_out = np.isin(times, t_out) | (times == sol.t)
+    is_sample = np.isin(times, t_samples)
     # Motor position is piecewise linear (plus the oscillation): recompute it per time from
     # the protocol.
     V = pr.drive_velocity
@@ -101,11 +114,11 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     gap_t, gaps = [], []
     for i_t, (t, p, keep) in enumerate(zip(times, pressures, is_out, strict=True)):
         h = sol.gap(t, p, xm(t))
-        o = sol.outputs_at(t, p, xm(t), h=h)
-        if keep_gaps and (keep or t in tp_set):
+        if keep_gaps and (keep or t in tp_set or is_sample[i_t]):
             gap_t.append(float(t))
             gaps.append(h)
         if keep:
+            o = sol.outputs_at(t, p, xm(t), h=h)
             out_t.append(t)
             for k in cols:
                 cols[k].append(getattr(o, k))
@@ -137,8 +150,13 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     stats["radial_nodes"] = sol.grid.n_nodes
     extra = {}
     if keep_gaps:
-        extra["gap_times"] = np.asarray(gap_t)
-        extra["gaps"] = np.asarray(gaps)
+        if steps is not None:
+            for t, p in steps.samples:
+                gap_t.append(t)
+                gaps.append(sol.gap(t, p, xm(t)))
+        gap_t, first = np.unique(np.asarray(gap_t, dtype=float), return_index=True)
+        extra["gap_times"] = gap_t
+        extra["gaps"] = np.asarray(gaps)[first].reshape(gap_t.size, -1)
     return Result(scenario=scenario, time=np.asarray(out_t),
                   **{k: np.asarray(v) for k, v in cols.items()}, profiles=profiles,
                   shape_class=final.shape_class, dimple_radii=final.dimple_radii,
@@ -146,3 +164,26 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
                   secondary_radius=final.secondary_radius,
                   series={k: np.asarray(v, dtype=float) for k, v in series.items()},
                   rebound=sol.rebound.result() if free else None)
+
+
+class _StepSampler:
+    """Progress callback that also keeps the state at accepted steps: every ``stride``-th
+    step, the stride doubling (and every second sample dropped) whenever ``2 * keep``
+    samples are held, so that at most ``2 * keep`` states spread evenly over the step
+    sequence are kept: dense where the integrator took small steps (the approach to a
+    contact), whatever the output interval. Passes every call on to ``progress``."""
+
+    def __init__(self, sol, keep: int, progress: Callable[[float, float], None] | None):
+        self._sol, self._keep, self._progress = sol, int(keep), progress
+        self._stride, self._count = 1, 0
+        self.samples: list[tuple[float, np.ndarray]] = []
+
+    def __call__(self, t: float, t_end: float) -> None:
+        if self._count % self._stride == 0:
+            self.samples.append((float(self._sol.t), self._sol.state_vector))
+            if len(self.samples) >= 2 * self._keep:
+                self.samples = self.samples[::2]
+                self._stride *= 2
+        self._count += 1
+        if self._progress is not None:
+            self._progress(t, t_end)

@@ -92,6 +92,15 @@ class ErrorEstimate:
     #: estimated error of the contact time (s) where both runs end at a contact; the gap
     #: estimates then cover the times before the film's final collapse (error_estimate.py)
     contact_time: float | None = None
+    #: how many sample times after t = 0 the estimate compared (None: not a Richardson pair);
+    #: 0 means it compared nothing and ``met`` is False (:attr:`compared`)
+    samples: int | None = None
+
+    @property
+    def compared(self) -> bool:
+        """False when the estimate had nothing to compare (a Richardson pair that shares no
+        sample time after t = 0): its numbers are then no estimate and the run is not "met"."""
+        return self.samples is None or self.samples > 0
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .error_estimate import COMPANION_RTOL_FACTOR, richardson_estimate
+from .error_estimate import COMPANION_RTOL_FACTOR, STEP_SAMPLES, richardson_estimate
 from .numerics_plan import MAX_AUTO_PANELS, plan_numerics, refined_plan
 from .protocol_run import run_protocol
 from .result import ErrorEstimate, Profile, Result, output_times
@@ -105,13 +105,14 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     opts = dict(track_shape=track_shape, min_dimple_depth=min_dimple_depth,
                 keep_gaps=error_estimate or keep_gaps)
     res = run_protocol(scenario, sol, wall0=wall0, setup_time=setup_time, progress=progress,
-                       **opts)
+                       sample_steps=STEP_SAMPLES if error_estimate else 0, **opts)
     if not error_estimate:
         if keep_gaps:
             res.extra["gap_r"] = sol.grid.r.copy()
         return res
     fine_grid, fine_rtol = sol.grid, sol.rtol
-    comp = _run(scenario, plan.companion, plan.companion_rtol, opts, max_step=plan.max_step)
+    comp = _run(scenario, plan.companion, plan.companion_rtol, opts, max_step=plan.max_step,
+                sample_times=res.extra["gap_times"])
     est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
     refinements = 0
     while (not est.met and plan.origin == "accuracy" and refinements < MAX_REFINEMENTS
@@ -123,13 +124,15 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         else:  # an explicit rtol: the companion needs its own, larger tolerance
             plan = dc.replace(plan, companion_rtol=COMPANION_RTOL_FACTOR * plan.rtol)
             comp = _run(scenario, plan.companion, plan.companion_rtol, opts,
-                        max_step=plan.max_step)
+                        max_step=plan.max_step, sample_steps=STEP_SAMPLES)
         res = _run(scenario, plan.grid, plan.rtol, opts, progress=progress,
-                   max_step=plan.max_step)
+                   max_step=plan.max_step, sample_times=comp.extra["gap_times"],
+                   sample_steps=STEP_SAMPLES)
         fine_grid, fine_rtol = plan.grid, plan.rtol
         est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
     if keep_gaps:
         res.extra["gap_r"] = fine_grid.r.copy()
+        _drop_samples(res)
     for r in (comp,) if keep_gaps else (res, comp):
         r.extra.pop("gaps", None)
         r.extra.pop("gap_times", None)
@@ -140,6 +143,14 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
                      companion_rtol=plan.companion_rtol, accuracy_refinements=refinements,
                      pilot_wall_time=plan.pilot_wall_time, grid_origin=plan.origin)
     return res
+
+
+def _drop_samples(res: Result) -> None:
+    """Keep the gaps of ``res`` at its output and profile times only (``keep_gaps``), not at
+    the estimate's samples."""
+    t = res.extra["gap_times"]
+    keep = np.isin(t, res.time) | np.isin(t, [q.time for q in res.profiles])
+    res.extra["gap_times"], res.extra["gaps"] = t[keep], res.extra["gaps"][keep]
 
 
 def _beyond_film(scenario) -> str:
@@ -156,11 +167,15 @@ def _beyond_film(scenario) -> str:
     return " and ".join(parts)
 
 
-def _run(scenario, grid, rtol, opts, progress=None, max_step=None) -> Result:
+def _run(scenario, grid, rtol, opts, progress=None, max_step=None, sample_times=None,
+         sample_steps: int = 0) -> Result:
+    """One run of a Richardson pair, its gaps also at ``sample_times`` (the other run's
+    samples) and at up to ``2 sample_steps`` of its own steps (:func:`.run_protocol`)."""
     t0 = _time.perf_counter()
     sol = DrainageSolver(scenario, grid=grid, rtol=rtol, max_step=max_step)
     return run_protocol(scenario, sol, wall0=t0, setup_time=_time.perf_counter() - t0,
-                        progress=progress, **opts)
+                        progress=progress, sample_times=sample_times, sample_steps=sample_steps,
+                        **opts)
 
 
 def _estimate(scenario, fine: Result, comp: Result, grid, plan, rtol) -> ErrorEstimate:

@@ -162,3 +162,70 @@ def test_rigid_wall_runs_the_exact_ode_under_an_accuracy_target():
     # the exact ODE is the reference of the finite-volume run: its estimate is honest
     measured = float(np.max(np.abs(forced.central_gap - res.central_gap)))
     check_honest(measured, forced.error_estimate.central_gap, "rigid central gap")
+
+
+# --- the estimate's samples do not depend on the output interval -------------------------
+# Fig. 4b with a thinner coating and a larger shifted plane: the film closes at ~57 s, before
+# the first output time of a 60 s interval. The pilot pair and the companion used to be
+# compared at shared output times only (here t = 0, where both runs start from the same
+# state): the plan fell to the 41-node pilot grid and the run printed "met" at the atol floor.
+CLOSING = dc.replace(
+    BASE, coating=dc.replace(BASE.coating, thickness=30e-6),
+    fluid=dc.replace(BASE.fluid, shifted_plane=110e-9))
+
+
+def _with_interval(s: Scenario, interval: float) -> Scenario:
+    return dc.replace(s, protocol=dc.replace(s.protocol, output_interval=interval))
+
+
+@pytest.fixture(scope="module")
+def closing_runs():
+    return {dt: simulate(_with_interval(CLOSING, dt)) for dt in (60.0, 0.5)}
+
+
+def test_the_output_interval_alone_does_not_move_the_contact_or_the_plan(closing_runs):
+    """Before: 41 nodes and contact at 56.76 s with a 60 s interval, 221 nodes and 56.84 s
+    with 0.5 s. The fine run's steps do not depend on its output times (dense output), so
+    with the same plan the contact time is the same to the last bit in this process."""
+    coarse, fine = closing_runs[60.0], closing_runs[0.5]
+    assert coarse.contact is not None and fine.contact is not None
+    assert coarse.stats["radial_nodes"] == fine.stats["radial_nodes"]
+    assert coarse.stats["rtol"] == fine.stats["rtol"]
+    assert coarse.contact.time == fine.contact.time
+
+
+def test_a_film_closing_before_the_first_output_is_still_compared(closing_runs):
+    """The pair is compared at the fine run's steps: many samples before the contact, and a
+    profile estimate well above the atol floor (2 atol = 0.002 nm, what the estimate gave
+    when it compared only t = 0); the gap estimates do not depend on the interval."""
+    coarse, fine = closing_runs[60.0], closing_runs[0.5]
+    est = coarse.error_estimate
+    assert est.samples >= 20
+    assert est.profile > 10 * 2 * CLOSING.numerics.atol
+    assert est.contact_time is not None and est.contact_time > 0
+    # the 0.5 s run has more output times to compare, so its estimate is at least as large;
+    # the samples dominate: within 20 % (measured: equal)
+    assert fine.error_estimate.profile >= est.profile
+    assert fine.error_estimate.profile <= 1.2 * est.profile
+
+
+def test_an_estimate_that_compared_nothing_is_not_met():
+    """Two runs that share only t = 0 (the same initial state): nothing compared, so the
+    estimate says so (samples = 0) and is not "met", however small its numbers."""
+    from types import SimpleNamespace
+
+    from drainage_model.solver.error_estimate import richardson_estimate
+
+    r = np.linspace(0.0, 1e-3, 5)
+    h0 = 1e-6 + r**2
+
+    def run(t_last, nodes):
+        gaps = np.vstack([h0, 0.5 * h0])[:, nodes]
+        return SimpleNamespace(
+            extra={"gap_times": np.array([0.0, t_last]), "gaps": gaps},
+            contact=None, time=np.array([0.0]), hydrodynamic_force=np.array([0.0]))
+
+    est = richardson_estimate(run(1.0, slice(None)), run(2.0, slice(None, None, 2)), r_fine=r,
+                              r_coarse=r[::2], atol=1e-12, accuracy=1e-10)
+    assert est.samples == 0 and not est.compared
+    assert est.profile <= 1e-10 and not est.met

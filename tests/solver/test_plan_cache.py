@@ -145,3 +145,16 @@ def test_explicit_numerics_are_not_cached(cache):
     s = dc.replace(S, numerics=dc.replace(S.numerics, radial_nodes=80))
     assert plan_numerics(s, DrainageSolver).origin == "explicit"
     assert not cache.exists()
+
+
+def test_the_output_interval_and_profile_times_share_one_plan(cache):
+    """The pilot pair runs on its own output times without profiles, so the plan does not
+    depend on the user's outputs: a scenario that differs only in them is a cache hit (the
+    same plan bit for bit, one file), and it is the plan it would compute."""
+    first = plan_numerics(S, DrainageSolver)
+    other = dc.replace(S, protocol=dc.replace(S.protocol, output_interval=30.0,
+                                              profile_times=(12.5,)))
+    hit = plan_numerics(other, DrainageSolver)
+    _same_plan(hit, first)
+    _same_plan(_fresh(other), first)
+    assert len(list(cache.glob("*.npz"))) == 1
