@@ -184,6 +184,11 @@ class ProgressBar:
         self._start = time.monotonic()
         self._last = -float("inf")
         self._drawn = 0
+        self.scenario: Scenario | None = None
+
+    def forecast(self, forecast: Any) -> None:
+        """A run forecast to be long: its one-line note, before the bar is drawn."""
+        _forecast_note(self.stream, forecast, self.scenario)
 
     def __call__(self, t_current: float, t_end: float) -> None:
         now = time.monotonic()
@@ -206,6 +211,45 @@ class ProgressBar:
             self.stream.write("\r" + " " * self._drawn + "\r")
             self.stream.flush()
             self._drawn = 0
+
+
+def _forecast_note(stream: TextIO, forecast: Any, scenario: Scenario | None) -> None:
+    """Print the one-line note of a run forecast to last long, take much memory or write
+    many rows (:class:`~drainage_model.solver.forecast.Forecast`), before it starts."""
+    if scenario is not None and forecast.is_long():
+        stream.write(f"{PROG}: note: {forecast.message(scenario)}\n")
+        stream.flush()
+
+
+class ProgressLog:
+    """Progress callback ``f(t_current, t_end)`` for a stream that is not a terminal (a log
+    file, a CI job): one line ``drainage: progress: ...`` every ``interval`` seconds, the first
+    after ``interval`` (short runs stay silent); ``clock`` is the time source (tests)."""
+
+    def __init__(self, stream: TextIO, total: float, *, interval: float = 10.0,
+                 clock=time.monotonic, scenario: Scenario | None = None) -> None:
+        self.stream, self.total, self.interval, self.clock = stream, float(total), interval, clock
+        self.scenario = scenario
+        self._start = clock()
+        self._last = self._start
+
+    def forecast(self, forecast: Any) -> None:
+        _forecast_note(self.stream, forecast, self.scenario)
+
+    def __call__(self, t_current: float, t_end: float) -> None:
+        now = self.clock()
+        if now - self._last < self.interval:
+            return
+        self._last = now
+        total = max(self.total, float(t_end)) or 1.0
+        frac = min(max(float(t_current) / total, 0.0), 1.0)
+        elapsed = now - self._start
+        self.stream.write(f"{PROG}: progress: {100 * frac:.1f} %, t = {t_current:.4g} / "
+                          f"{total:.4g} s ({elapsed:.0f} s elapsed)\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        """Nothing to erase (the lines stay in the log)."""
 
 
 def _fmt_radii(radii: Sequence[float]) -> str:
@@ -304,9 +348,12 @@ def format_summary(result: Any) -> str:
     contact = result.contact
     kind = getattr(contact, "kind", "closed")
     kind = "" if kind == "closed" else f" ({kind})"
+    dt_contact = None if est is None else getattr(est, "contact_time", None)
+    when = "" if contact is None else format_quantity(contact.time, "s")
+    if contact is not None and dt_contact is not None:
+        when += f" ± {format_quantity(dt_contact, 's', digits=2)}"
     rows.append(("contact", "none" if contact is None else
-                 f"at t = {format_quantity(contact.time, 's')}, "
-                 f"r = {format_quantity(contact.radius, 'um')}{kind}"))
+                 f"at t = {when}, r = {format_quantity(contact.radius, 'um')}{kind}"))
     rebound = getattr(result, "rebound", None)
     if rebound is not None:
         rows.append(("rebound", _fmt_rebound(rebound)))
@@ -322,14 +369,18 @@ def format_summary(result: Any) -> str:
                              f"{format_quantity(clamped, 'nm')}, rounding) are reported as 0"))
     stats = dict(result.stats or {})
     if est is not None:
-        verdict = "met" if est.met else "NOT met"
         numerics = (f"{stats['radial_nodes']} nodes, rtol {stats['rtol']:.2g}"
                     if "radial_nodes" in stats and "rtol" in stats
                     else _ESTIMATE_METHODS.get(est.method, est.method))
-        rows.append(("accuracy", f"{format_quantity(est.accuracy, 'nm', digits=2)} asked, "
-                                 f"{verdict}: profile error <= "
-                                 f"{format_quantity(est.profile, 'nm', digits=2)} in the "
-                                 f"contact zone ({numerics})"))
+        asked = f"{format_quantity(est.accuracy, 'nm', digits=2)} asked, "
+        if getattr(est, "compared", True):
+            verdict = "met" if est.met else "NOT met"
+            rows.append(("accuracy", f"{asked}{verdict}: profile error <= "
+                                     f"{format_quantity(est.profile, 'nm', digits=2)} in the "
+                                     f"contact zone ({numerics})"))
+        else:
+            rows.append(("accuracy", f"{asked}not estimated: the run and its companion "
+                                     f"share no sample after t = 0 ({numerics})"))
     if "wall_time" in stats:
         rows.append(("wall time", f"{stats['wall_time']:.3g} s"))
     solver = []
@@ -356,24 +407,42 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args.scenario)
     if getattr(args, "accuracy", None) is not None:
         scenario = _with_accuracy(scenario, args.accuracy)
+    if getattr(args, "strict_accuracy", False):
+        import dataclasses as dc
+
+        scenario = dc.replace(scenario, numerics=dc.replace(scenario.numerics,
+                                                            on_accuracy_miss="error"))
     out = OutputDir(args.output)
     out.check()  # fail before a long run, not after; create the directory only to write
-    from .solver.simulation import simulate
+    import importlib
+
     from .solver.stepper import DrainageSolverError
+
+    simulation = importlib.import_module(".solver.simulation", __package__)
+
+    simulate = simulation.simulate
+    # numerics.on_accuracy_miss = "error" (absent from a stand-in module: catches nothing)
+    accuracy_error = getattr(simulation, "AccuracyNotMetError", ())
 
     bar = None
     if not args.quiet and sys.stderr.isatty():
         bar = ProgressBar(sys.stderr, scenario.protocol.end_time)
+        bar.scenario = scenario
+    elif not args.quiet:
+        bar = ProgressLog(sys.stderr, scenario.protocol.end_time, scenario=scenario)
     try:
         result = simulate(scenario, progress=bar)
+    except accuracy_error as exc:
+        raise CommandError(str(exc), EXIT_SOLVER_FAILED) from None
     except DrainageSolverError as exc:
         raise CommandError(f"solver failed: {exc}", EXIT_SOLVER_FAILED) from None
     finally:
         if bar is not None:
             bar.close()
-    unreached = getattr(result, "unreached_profiles_message", None)
-    if callable(unreached) and unreached():
-        warnings.warn(RunWarning(unreached()), stacklevel=1)
+    for note in ("accuracy_miss_message", "unreached_profiles_message"):
+        message = getattr(result, note, None)
+        if callable(message) and message():
+            warnings.warn(RunWarning(message()), stacklevel=1)
     written = []
     if out.root is not None:
         from .scenario.csv_io import write_profiles, write_timeseries
@@ -813,6 +882,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--accuracy", metavar="LENGTH",
                      help='target error of h(r, t) in the contact zone, e.g. "0.05 nm" '
                           "(overrides numerics.accuracy; a bare number is metres)")
+    run.add_argument("--strict-accuracy", action="store_true",
+                     help="exit with status 1 when the run's error estimate misses the "
+                          'accuracy (numerics.on_accuracy_miss = "error"; default: a warning)')
     run.set_defaults(func=cmd_run)
 
     show = sub.add_parser("show", help="validate a scenario and print it in SI units",

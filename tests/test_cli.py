@@ -52,7 +52,8 @@ def test_run_default_scenario_prints_summary_in_user_units(fake_simulate, capsys
     out, err = capsys.readouterr()
     (scenario, progress), = fake_simulate
     assert scenario == Scenario.default()
-    assert progress is None  # stderr is not a TTY under pytest
+    # stderr is not a TTY under pytest: a line every 10 s (none in this stub run)
+    assert isinstance(progress, cli.ProgressLog)
     assert err == ""
     assert out.startswith("scenario 'fig4b': layered coating, T = 0.2781")
     for fragment in ("central gap", " nm", "hydrodynamic force", " mN", "minimum gap",

@@ -85,6 +85,9 @@ RHEOLOGY_MODELS = ("elastic", "kelvin_voigt", "standard_linear_solid", "prony")
 PRONY_MAX_TERMS = 5
 SLIP_WALLS_CHOICES = ("one", "both")
 ON_CONTACT_CHOICES = ("stop", "continue")
+#: ``numerics.on_accuracy_miss``: a run whose error estimate misses ``numerics.accuracy``
+#: (or could compare nothing) is returned with a warning, or is an error.
+ON_ACCURACY_MISS_CHOICES = ("warn", "error")
 #: ``surface_forces.double_layer``: how two charged surfaces interact across the electrolyte
 #: (see :class:`SurfaceForces` and :mod:`drainage_model.physics.surface_forces`).
 DOUBLE_LAYER_MODELS = ("superposition", "constant_potential", "constant_charge")
@@ -1181,8 +1184,10 @@ class Numerics:
     (local error tolerance of the adaptive time stepper) override that choice when given
     (``None``: chosen from ``accuracy``); ``atol`` (m) is the stepper's absolute tolerance on
     the gap. ``outer_radius``: ``r_max`` where ``p = 0``; ``None`` means ``0.1 R``.
-    ``on_contact``: ``"stop"`` the run when the gap closes, or ``"continue"``. ``max_steps``:
-    cap on accepted + rejected time steps.
+    ``on_contact``: ``"stop"`` the run when the gap closes, or ``"continue"``.
+    ``on_accuracy_miss``: a run whose estimate misses the accuracy is returned with a warning
+    (``"warn"``: the CLI prints it) or is an ``"error"``. ``max_steps``: cap on
+    accepted + rejected time steps.
     """
 
     accuracy: float = field(
@@ -1220,6 +1225,11 @@ class Numerics:
         metadata=_meta(None, "choice", "what to do when the gap closes",
                        choices=ON_CONTACT_CHOICES),
     )
+    on_accuracy_miss: str = field(
+        default="warn",
+        metadata=_meta(None, "choice", "what a run that misses the accuracy does",
+                       choices=ON_ACCURACY_MISS_CHOICES),
+    )
     max_steps: int = field(default=200000, metadata=_meta(None, "int", "maximum time steps"))
 
     def __post_init__(self) -> None:
@@ -1241,6 +1251,8 @@ class Numerics:
              _positive("numerics.outer_radius", self.outer_radius, "m", optional=True))
         _set(self, "on_contact", _choice("numerics.on_contact", self.on_contact,
                                          ON_CONTACT_CHOICES))
+        _set(self, "on_accuracy_miss", _choice("numerics.on_accuracy_miss",
+                                               self.on_accuracy_miss, ON_ACCURACY_MISS_CHOICES))
         _set(self, "max_steps", _integer("numerics.max_steps", self.max_steps, 1))
 
     def outer_radius_for(self, geometry: Geometry) -> float:

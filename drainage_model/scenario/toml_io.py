@@ -59,6 +59,7 @@ valid file invalid; quantities are numbers in SI or strings with units)::
     radial_nodes = "auto"              # default: chosen from accuracy (or an integer)
     outer_radius = "1.91 mm"           # default 0.1 * sphere_radius
     on_contact = "stop"                # "stop" | "continue"
+    on_accuracy_miss = "warn"          # | "error": a run that misses the accuracy fails
     max_steps = 200000
 
 With ``coating.model = "rigid"`` omitted elastic keys become ``None`` (not used); with

@@ -97,6 +97,11 @@ class NumericsPlan:
     #: largest time step of the run and its companion (s; None: unlimited), MIN_STEPS_PER_RUN
     #: steps over the protocol at least (:data:`MIN_STEPS_PER_RUN`)
     max_step: float | None = None
+    #: the finer pilot run's accepted steps, its share of steps that refactorised and its
+    #: rtol (None without a pilot): what :mod:`.forecast` scales to the run
+    pilot_steps: int | None = None
+    pilot_lu_share: float | None = None
+    pilot_rtol: float | None = None
 
 
 #: Nodes of :func:`default_grid` when ``numerics.radial_nodes`` is automatic (profiles of the
@@ -224,6 +229,7 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
     zone, error = zone0, None
     pilot_rtol = PILOT_RTOL if nm.rtol is None else max(nm.rtol, PILOT_RTOL)
     pilot_deformation = None
+    pilot_steps = pilot_lu_share = None
     try:
         pair = ((PILOT_PANELS, pilot_rtol),
                 (PILOT_PANELS // 2, COMPANION_RTOL_FACTOR * pilot_rtol))
@@ -241,6 +247,9 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
         error = est.profile if est.compared else None  # nothing compared: plan blind
         zone = max(_zone_radius(runs[0], grids[0].r, depth), 0.5 * zone0)
         deformation = runs[0].central_deformation
+        pilot_steps = int(runs[0].stats.get("steps", 0)) or None
+        if pilot_steps:
+            pilot_lu_share = runs[0].stats.get("lu_decompositions", 0) / pilot_steps
         pilot_deformation = float(np.max(np.abs(deformation))) if deformation.size else 0.0
         zone = min(ZONE_MARGIN * zone, ZONE_FRACTION * r_max)
     except Exception:  # noqa: BLE001  a pilot that fails (contact at once, ...) plans blind
@@ -263,7 +272,9 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
                         origin="accuracy", zone_radius=zone, predicted_error=predicted,
                         pilot_wall_time=_time.perf_counter() - wall0,
                         pilot_deformation=pilot_deformation,
-                        max_step=scenario.protocol.end_time / MIN_STEPS_PER_RUN)
+                        max_step=scenario.protocol.end_time / MIN_STEPS_PER_RUN,
+                        pilot_steps=pilot_steps, pilot_lu_share=pilot_lu_share,
+                        pilot_rtol=pilot_rtol if pilot_steps else None)
 
 
 def refined_plan(plan: NumericsPlan, rtol_explicit: bool = False) -> NumericsPlan:

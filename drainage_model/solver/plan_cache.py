@@ -18,7 +18,8 @@ sha256 of the file's bytes (a scenario whose trajectory cannot be read is not ca
 
 Format: ``np.savez`` without pickle, members ``key`` (the canonical text), ``grid`` and
 ``companion`` (float64 nodes), ``numbers`` (rtol, companion_rtol, zone_radius,
-predicted_error, pilot_deformation, max_step; NaN for None) and ``origin``. A file whose
+predicted_error, pilot_deformation, max_step, pilot_steps, pilot_lu_share, pilot_rtol; NaN for
+None) and ``origin``. A file whose
 members, key, dtypes or values do not check out is ignored and overwritten; writes are atomic
 (temporary file + ``os.replace``) and nothing here raises to the caller.
 """
@@ -126,16 +127,19 @@ def load_plan(key: str | None) -> dict | None:
         for name, a in (("grid", grid), ("companion", companion)):
             if a.dtype != _LE_F8 or a.ndim != 1 or a.size < 2 or not np.isfinite(a).all():
                 raise ValueError(f"bad {name}")
-        if numbers.dtype != _LE_F8 or numbers.shape != (6,) or origin != "accuracy":
+        if numbers.dtype != _LE_F8 or numbers.shape != (9,) or origin != "accuracy":
             raise ValueError("bad numbers")
-        rtol, comp_rtol, zone, predicted, deformation, max_step = (float(x) for x in numbers)
+        (rtol, comp_rtol, zone, predicted, deformation, max_step, steps, lu_share,
+         pilot_rtol) = (float(x) for x in numbers)
         if not (rtol > 0 and comp_rtol > 0):
             raise ValueError("bad tolerances")
         plan = dict(grid=RadialGrid(np.array(grid, dtype=np.float64)), rtol=rtol,
                     companion=RadialGrid(np.array(companion, dtype=np.float64)),
                     companion_rtol=comp_rtol, origin=origin, zone_radius=_optional(zone),
                     predicted_error=_optional(predicted),
-                    pilot_deformation=_optional(deformation), max_step=_optional(max_step))
+                    pilot_deformation=_optional(deformation), max_step=_optional(max_step),
+                    pilot_steps=None if math.isnan(steps) else int(steps),
+                    pilot_lu_share=_optional(lu_share), pilot_rtol=_optional(pilot_rtol))
     except FileNotFoundError:
         return None
     except Exception as exc:  # noqa: BLE001  (a damaged cache must never fail a run)
@@ -146,7 +150,8 @@ def load_plan(key: str | None) -> dict | None:
 
 
 _FIELDS = ("grid", "rtol", "companion", "companion_rtol", "origin", "zone_radius",
-           "predicted_error", "pilot_deformation", "max_step")
+           "predicted_error", "pilot_deformation", "max_step", "pilot_steps", "pilot_lu_share",
+           "pilot_rtol")
 
 
 def _remember(key: str, plan: dict) -> None:
@@ -167,7 +172,9 @@ def store_plan(key: str | None, plan) -> bool:
     try:
         numbers = np.array([plan.rtol, plan.companion_rtol, _number(plan.zone_radius),
                             _number(plan.predicted_error), _number(plan.pilot_deformation),
-                            _number(plan.max_step)], dtype=_LE_F8)
+                            _number(plan.max_step), _number(plan.pilot_steps),
+                            _number(plan.pilot_lu_share), _number(plan.pilot_rtol)],
+                           dtype=_LE_F8)
         write_npz_atomically(_path(directory, key), key=np.array(key),
                              grid=np.asarray(plan.grid.r, dtype=_LE_F8),
                              companion=np.asarray(plan.companion.r, dtype=_LE_F8),

@@ -217,6 +217,35 @@ class Result:
         return (f"protocol.profile_times: no profile at {times}: {why}; the profile output "
                 "has no rows for them")
 
+    def accuracy_miss_message(self) -> str | None:
+        """One line on an error estimate that misses ``numerics.accuracy`` or compared
+        nothing, with what to change (``None`` if met or without an estimate): the text of
+        the :class:`~drainage_model.scenario.errors.RunWarning` the CLI issues, and of the
+        error under ``numerics.on_accuracy_miss = "error"``."""
+        est = self.error_estimate
+        if est is None or (est.met and est.compared):
+            return None
+        from ..scenario.units import format_quantity
+
+        nodes, rtol = self.stats.get("radial_nodes"), self.stats.get("rtol")
+        how = f" ({nodes} nodes, rtol {rtol:.2g})" if nodes and rtol else ""
+        asked = format_quantity(est.accuracy, "nm", digits=2)
+        tail = ('; numerics.on_accuracy_miss = "error" makes a miss an error'
+                if getattr(getattr(self.scenario, "numerics", None), "on_accuracy_miss",
+                           "warn") == "warn" else "")
+        if not est.compared:
+            return (f"numerics.accuracy = {asked}: not estimated{how}: the run and its "
+                    "companion share no sample time after t = 0, so nothing was compared "
+                    f"(the film closed at once?){tail}")
+        got = format_quantity(est.profile, "nm", digits=2)
+        explicit = getattr(getattr(self.scenario, "numerics", None), "radial_nodes", None)
+        fix = ("remove numerics.radial_nodes (the grid is then chosen from the accuracy) or "
+               "raise it" if explicit is not None else
+               "loosen numerics.accuracy, shorten protocol.end_time or a fast approach, or "
+               "check that the scenario is in the model's range (h << R, a film that drains)")
+        return (f"numerics.accuracy = {asked} NOT met: estimated profile error {got} in the "
+                f"contact zone{how}; {fix}{tail}")
+
     def column(self, name: str) -> np.ndarray:
         if name in self.series:
             return self.series[name]

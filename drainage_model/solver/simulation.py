@@ -14,6 +14,7 @@ says whether the target was met.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import math
 import time as _time
 from collections.abc import Callable
@@ -24,9 +25,19 @@ from .error_estimate import COMPANION_RTOL_FACTOR, STEP_SAMPLES, richardson_esti
 from .numerics_plan import MAX_AUTO_PANELS, plan_numerics, refined_plan
 from .protocol_run import run_protocol
 from .result import ErrorEstimate, Profile, Result, output_times
-from .stepper import DrainageSolver
+from .stepper import DrainageSolver, DrainageSolverError
 
-__all__ = ["MAX_REFINEMENTS", "Profile", "Result", "output_times", "simulate"]
+__all__ = ["AccuracyNotMetError", "MAX_REFINEMENTS", "Profile", "Result", "output_times",
+           "simulate"]
+
+
+class AccuracyNotMetError(DrainageSolverError):
+    """A run whose error estimate missed ``numerics.accuracy`` (or compared nothing) under
+    ``numerics.on_accuracy_miss = "error"``; the run's :class:`Result` is ``result``."""
+
+    def __init__(self, message: str, result: Result) -> None:
+        super().__init__(message)
+        self.result = result
 
 #: How often an automatic grid is refined when its estimate misses the accuracy.
 MAX_REFINEMENTS = 2
@@ -40,6 +51,25 @@ RIGID_SCREEN = 0.5
 RIGID_MIN_NODES = 300
 
 
+def _accuracy_policy(run: Callable[..., Result]) -> Callable[..., Result]:
+    """Apply ``numerics.on_accuracy_miss`` to a runner: under ``"error"`` a result whose
+    estimate misses the accuracy (or compared nothing) raises :class:`AccuracyNotMetError`
+    (the result is the exception's ``result``); under ``"warn"`` it is returned (the CLI
+    warns with :meth:`Result.accuracy_miss_message`)."""
+
+    @functools.wraps(run)
+    def checked(scenario, *args, **kwargs) -> Result:
+        res = run(scenario, *args, **kwargs)
+        if getattr(getattr(scenario, "numerics", None), "on_accuracy_miss", "warn") == "error":
+            message = res.accuracy_miss_message()
+            if message is not None:
+                raise AccuracyNotMetError(message, res)
+        return res
+
+    return checked
+
+
+@_accuracy_policy
 def simulate(scenario, *, progress: Callable[[float, float], None] | None = None,
              track_shape: bool = False, solver: DrainageSolver | None = None,
              min_dimple_depth: float = 1e-12, method: str = "ndf",
@@ -62,7 +92,10 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     below ``numerics.accuracy`` (screened by the pilot run's deformation; the bound is then the
     error estimate, method ``"rigid_first_order"``); ``shortcuts=True`` asks for the rigid
     wall's ODE with explicit numerics too, ``shortcuts=False`` never uses either. A
-    caller-supplied ``solver`` is integrated as it is (no estimate). ``keep_gaps=True``
+    caller-supplied ``solver`` is integrated as it is (no estimate). A ``progress`` object
+    with a ``forecast`` method is given the run's
+    :class:`~drainage_model.solver.forecast.Forecast` once the grid is planned, before the
+    run starts. ``keep_gaps=True``
     keeps the nodal gaps of every output and profile time in ``result.extra["gaps"]`` (with
     ``extra["gap_times"]`` and the nodes ``extra["gap_r"]``), for error measurements.
     """
@@ -99,6 +132,11 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         if stiff is not None:
             stiff.stats["wall_time"] = _time.perf_counter() - wall0  # pilot and bound included
             return stiff
+    notify = getattr(progress, "forecast", None)
+    if callable(notify):  # a progress object that reports the cost before the run
+        from .forecast import forecast_run
+
+        notify(forecast_run(scenario, plan, companion=error_estimate))
     sol = DrainageSolver(scenario, grid=plan.grid, rtol=plan.rtol, max_step=plan.max_step)
     sol.plan = plan
     setup_time = _time.perf_counter() - wall0
