@@ -30,9 +30,10 @@ __all__ = ["Forecast", "forecast_run", "lu_seconds", "output_rows"]
 STEP_OVERHEAD = 1.4e-3
 #: An LU event (the factorisation and the N^3 assembly of the Newton matrix) in LUs.
 LU_EVENT_FACTOR = 2.0
-#: Steps grow as (rtol_pilot / rtol) ** STEP_EXPONENT (measured 0.16-0.2 on Fig. 4b scenes
-#: from rtol 1e-3 to 3e-5; variable-order BDF steps scale as rtol^(1/(q+1)), q ~ 2-5).
-STEP_EXPONENT = 0.25
+#: Steps grow as (rtol_pilot / rtol) ** STEP_EXPONENT (measured 0.16 on Fig. 4b with a thin
+#: coating from rtol 1e-3 to 3.3e-5, 0.33 under prescribed motion from 1e-3 to 2.3e-6;
+#: variable-order BDF steps scale as rtol^(1/(q+1)), q ~ 2-5).
+STEP_EXPONENT = 0.3
 #: Dense N x N float64 matrices held at the peak of a run (see the module doc).
 DENSE_MATRICES = 9
 #: Nodes of the LU timed by :func:`lu_seconds`.
@@ -54,6 +55,8 @@ class Forecast:
     memory: float
     rows: int
     columns: int
+    #: 0 for the planned run; k for its k-th repetition on twice the panels after a miss
+    refinement: int = 0
 
     def is_long(self, seconds: float = 10.0, memory: float = 1e9,
                 rows: int = 1_000_000) -> bool:
@@ -74,7 +77,9 @@ class Forecast:
         cheaper.append("shorten protocol.end_time")
         if self.rows > 100_000:
             cheaper.append("raise protocol.output_interval")
-        return (f"this run is forecast at ~{_duration(self.wall_time)} and ~"
+        what = ("this run is" if not self.refinement else
+                "the estimate missed the accuracy: the repeated run on twice the panels is")
+        return (f"{what} forecast at ~{_duration(self.wall_time)} and ~"
                 f"{_bytes(self.memory)} ({self.nodes} nodes, ~{self.steps} steps, "
                 f"{self.rows} output rows x {self.columns} columns); to cheapen it: "
                 + ", ".join(cheaper))
@@ -110,12 +115,12 @@ def output_rows(scenario) -> int:
     return int(math.floor(pr.end_time / pr.output_interval * (1 + 1e-12))) + 2
 
 
-def forecast_run(scenario, plan, *, companion: bool = True,
-                 lu_time: float | None = None) -> Forecast:
+def forecast_run(scenario, plan, *, companion: bool = True, lu_time: float | None = None,
+                 refinement: int = 0) -> Forecast:
     """The cost of running ``scenario`` on ``plan`` (a
     :class:`~drainage_model.solver.numerics_plan.NumericsPlan`), and its ``companion`` run
     (module doc). ``lu_time``: the seconds of one LU at the plan's nodes (measured if
-    None)."""
+    None); ``refinement``: which repetition after a miss this is (0: the planned run)."""
     n = plan.grid.n_nodes
     steps = _steps(scenario, plan)
     lu_share = plan.pilot_lu_share if plan.pilot_lu_share is not None else 0.33
@@ -130,7 +135,7 @@ def forecast_run(scenario, plan, *, companion: bool = True,
     columns = 9 + (1 if surface else 0)
     memory = dense + rows * (8.0 * columns + ROW_BYTES_PER_NODE * n)
     return Forecast(nodes=n, steps=int(steps), wall_time=float(wall), memory=float(memory),
-                    rows=rows, columns=columns)
+                    rows=rows, columns=columns, refinement=refinement)
 
 
 def _steps(scenario, plan) -> float:

@@ -163,6 +163,10 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
             plan = dc.replace(plan, companion_rtol=COMPANION_RTOL_FACTOR * plan.rtol)
             comp = _run(scenario, plan.companion, plan.companion_rtol, opts,
                         max_step=plan.max_step, sample_steps=STEP_SAMPLES)
+        if callable(notify):  # the repeated run's own forecast (twice the nodes)
+            from .forecast import forecast_run
+
+            notify(forecast_run(scenario, plan, companion=False, refinement=refinements))
         res = _run(scenario, plan.grid, plan.rtol, opts, progress=progress,
                    max_step=plan.max_step, sample_times=comp.extra["gap_times"],
                    sample_steps=STEP_SAMPLES)
