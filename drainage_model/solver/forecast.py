@@ -71,10 +71,13 @@ class Forecast:
 
         cheaper = []
         if nm.radial_nodes is None:
-            cheaper.append(f"loosen numerics.accuracy (now {format_quantity(nm.accuracy, 'nm')})")
+            cheaper.append("loosen numerics.accuracy (now "
+                           f"{format_quantity(nm.accuracy, 'nm', digits=2)})")
         else:
             cheaper.append(f"fewer numerics.radial_nodes (now {nm.radial_nodes})")
         cheaper.append("shorten protocol.end_time")
+        if getattr(scenario.protocol, "oscillation", None) is not None:
+            cheaper.append("fewer periods of protocol.oscillation (each takes its own steps)")
         if self.rows > 100_000:
             cheaper.append("raise protocol.output_interval")
         what = ("this run is" if not self.refinement else
