@@ -353,7 +353,7 @@ def test_flat_names():
                           "oscillation.amplitude", "oscillation.frequency",
                           "oscillation.phase"]),
             ("numerics", ["accuracy", "contact_zone_depth", "rtol", "atol", "radial_nodes",
-                          "outer_radius", "on_contact",
+                          "outer_radius", "on_contact", "on_accuracy_miss",
                           "max_steps"]),
         ]
         for key in keys
