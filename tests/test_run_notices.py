@@ -92,6 +92,16 @@ def test_a_long_run_gets_one_note_line_before_it_starts():
     assert quiet.getvalue() == ""
 
 
+def test_a_plan_that_predicts_a_miss_says_so_before_the_run():
+    """The automatic grid at its limit with the pilot's prediction above the accuracy (Fig.
+    4b at V = 1 m/s: 1601 nodes, 0.16 nm predicted for 0.1 nm): the note says the run will
+    likely miss, however short the run."""
+    f = _long(wall_time=2.0, memory=5e6, predicted_miss=0.16e-9)
+    assert f.is_long()
+    assert ("the pilot predicts an error of 0.16 nm on this grid, above the 0.10 nm asked: "
+            "the run will likely miss it") in f.message(Scenario.default())
+
+
 def test_the_output_size_is_forecast_and_guarded():
     """``output_interval = "1 us"`` over 120 s: 1.2e8 rows. Before: nothing said while the
     memory grew to 2.9 GB."""

@@ -57,12 +57,16 @@ class Forecast:
     columns: int
     #: 0 for the planned run; k for its k-th repetition on twice the panels after a miss
     refinement: int = 0
+    #: the pilot pair's predicted error of the run (m) where it exceeds the accuracy (the
+    #: automatic grid at its limit): the run will likely miss; None otherwise
+    predicted_miss: float | None = None
 
     def is_long(self, seconds: float = 10.0, memory: float = 1e9,
                 rows: int = 1_000_000) -> bool:
         """True for a run worth a notice: over ``seconds``, ``memory`` bytes or ``rows``
         output rows."""
-        return self.wall_time > seconds or self.memory > memory or self.rows > rows
+        return (self.wall_time > seconds or self.memory > memory or self.rows > rows
+                or self.predicted_miss is not None)
 
     def message(self, scenario) -> str:
         """One line: what the run will cost and how to cheapen it."""
@@ -82,9 +86,15 @@ class Forecast:
             cheaper.append("raise protocol.output_interval")
         what = ("this run is" if not self.refinement else
                 "the estimate missed the accuracy: the repeated run on twice the panels is")
+        miss = ""
+        if self.predicted_miss is not None:
+            miss = (f"; the pilot predicts an error of "
+                    f"{format_quantity(self.predicted_miss, 'nm', digits=2)} on this grid, above "
+                    f"the {format_quantity(nm.accuracy, 'nm', digits=2)} asked: the run will "
+                    "likely miss it")
         return (f"{what} forecast at ~{_duration(self.wall_time)} and ~"
                 f"{_bytes(self.memory)} ({self.nodes} nodes, ~{self.steps} steps, "
-                f"{self.rows} output rows x {self.columns} columns); to cheapen it: "
+                f"{self.rows} output rows x {self.columns} columns){miss}; to cheapen it: "
                 + ", ".join(cheaper))
 
 
@@ -138,7 +148,15 @@ def forecast_run(scenario, plan, *, companion: bool = True, lu_time: float | Non
     columns = 9 + (1 if surface else 0)
     memory = dense + rows * (8.0 * columns + ROW_BYTES_PER_NODE * n)
     return Forecast(nodes=n, steps=int(steps), wall_time=float(wall), memory=float(memory),
-                    rows=rows, columns=columns, refinement=refinement)
+                    rows=rows, columns=columns, refinement=refinement,
+                    predicted_miss=_predicted_miss(scenario, plan))
+
+
+def _predicted_miss(scenario, plan) -> float | None:
+    """The plan's predicted error where it exceeds the accuracy (else None)."""
+    predicted = getattr(plan, "predicted_error", None)
+    accuracy = scenario.numerics.accuracy
+    return float(predicted) if predicted is not None and predicted > accuracy else None
 
 
 def _steps(scenario, plan) -> float:
