@@ -33,6 +33,7 @@ import numpy as np
 from ..physics.radial_grid import RadialGrid, stretched_grid, zone_grid
 from .error_estimate import (
     COMPANION_RTOL_FACTOR,
+    STEP_SAMPLES,
     nodes_for,
     richardson_estimate,
 )
@@ -96,6 +97,11 @@ class NumericsPlan:
     #: largest time step of the run and its companion (s; None: unlimited), MIN_STEPS_PER_RUN
     #: steps over the protocol at least (:data:`MIN_STEPS_PER_RUN`)
     max_step: float | None = None
+    #: the finer pilot run's accepted steps, its share of steps that refactorised and its
+    #: rtol (None without a pilot): what :mod:`.forecast` scales to the run
+    pilot_steps: int | None = None
+    pilot_lu_share: float | None = None
+    pilot_rtol: float | None = None
 
 
 #: Nodes of :func:`default_grid` when ``numerics.radial_nodes`` is automatic (profiles of the
@@ -139,10 +145,11 @@ def rtol_for(scenario) -> float:
 
 
 def _pilot_scenario(scenario):
+    """The scenario the pilot pair runs: PILOT_OUTPUTS output times and no profiles, so that
+    the plan does not depend on the user's output interval or profile times."""
     pr = scenario.protocol
-    interval = max(pr.output_interval, pr.end_time / PILOT_OUTPUTS)
     return dc.replace(scenario, protocol=dc.replace(pr, profile_times=(),
-                                                    output_interval=interval))
+                                                    output_interval=pr.end_time / PILOT_OUTPUTS))
 
 
 def _zone_radius(result, r: np.ndarray, depth: float) -> float:
@@ -222,20 +229,27 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
     zone, error = zone0, None
     pilot_rtol = PILOT_RTOL if nm.rtol is None else max(nm.rtol, PILOT_RTOL)
     pilot_deformation = None
+    pilot_steps = pilot_lu_share = None
     try:
         pair = ((PILOT_PANELS, pilot_rtol),
                 (PILOT_PANELS // 2, COMPANION_RTOL_FACTOR * pilot_rtol))
         grids, runs = [], []
-        for panels, rtol in pair:
+        for panels, rtol in pair:  # the second run sampled at the first one's steps
             g = zone_grid(r_max, panels, zone0, ZONE_FRACTION)
             sol = make_solver(pilot, grid=g, rtol=rtol)
-            runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True))
+            samples = runs[0].extra["gap_times"] if runs else None
+            runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True,
+                                     sample_times=samples,
+                                     sample_steps=0 if runs else STEP_SAMPLES))
             grids.append(g)
         est = richardson_estimate(runs[0], runs[1], r_fine=grids[0].r, r_coarse=grids[1].r,
                                   atol=0.0, accuracy=nm.accuracy, zone_depth=depth)
-        error = est.profile
+        error = est.profile if est.compared else None  # nothing compared: plan blind
         zone = max(_zone_radius(runs[0], grids[0].r, depth), 0.5 * zone0)
         deformation = runs[0].central_deformation
+        pilot_steps = int(runs[0].stats.get("steps", 0)) or None
+        if pilot_steps:
+            pilot_lu_share = runs[0].stats.get("lu_decompositions", 0) / pilot_steps
         pilot_deformation = float(np.max(np.abs(deformation))) if deformation.size else 0.0
         zone = min(ZONE_MARGIN * zone, ZONE_FRACTION * r_max)
     except Exception:  # noqa: BLE001  a pilot that fails (contact at once, ...) plans blind
@@ -258,7 +272,9 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
                         origin="accuracy", zone_radius=zone, predicted_error=predicted,
                         pilot_wall_time=_time.perf_counter() - wall0,
                         pilot_deformation=pilot_deformation,
-                        max_step=scenario.protocol.end_time / MIN_STEPS_PER_RUN)
+                        max_step=scenario.protocol.end_time / MIN_STEPS_PER_RUN,
+                        pilot_steps=pilot_steps, pilot_lu_share=pilot_lu_share,
+                        pilot_rtol=pilot_rtol if pilot_steps else None)
 
 
 def refined_plan(plan: NumericsPlan, rtol_explicit: bool = False) -> NumericsPlan:

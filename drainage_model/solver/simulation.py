@@ -14,19 +14,30 @@ says whether the target was met.
 from __future__ import annotations
 
 import dataclasses as dc
+import functools
 import math
 import time as _time
 from collections.abc import Callable
 
 import numpy as np
 
-from .error_estimate import COMPANION_RTOL_FACTOR, richardson_estimate
+from .error_estimate import COMPANION_RTOL_FACTOR, STEP_SAMPLES, richardson_estimate
 from .numerics_plan import MAX_AUTO_PANELS, plan_numerics, refined_plan
 from .protocol_run import run_protocol
 from .result import ErrorEstimate, Profile, Result, output_times
-from .stepper import DrainageSolver
+from .stepper import DrainageSolver, DrainageSolverError
 
-__all__ = ["MAX_REFINEMENTS", "Profile", "Result", "output_times", "simulate"]
+__all__ = ["AccuracyNotMetError", "MAX_REFINEMENTS", "Profile", "Result", "output_times",
+           "simulate"]
+
+
+class AccuracyNotMetError(DrainageSolverError):
+    """A run whose error estimate missed ``numerics.accuracy`` (or compared nothing) under
+    ``numerics.on_accuracy_miss = "error"``; the run's :class:`Result` is ``result``."""
+
+    def __init__(self, message: str, result: Result) -> None:
+        super().__init__(message)
+        self.result = result
 
 #: How often an automatic grid is refined when its estimate misses the accuracy.
 MAX_REFINEMENTS = 2
@@ -40,6 +51,25 @@ RIGID_SCREEN = 0.5
 RIGID_MIN_NODES = 300
 
 
+def _accuracy_policy(run: Callable[..., Result]) -> Callable[..., Result]:
+    """Apply ``numerics.on_accuracy_miss`` to a runner: under ``"error"`` a result whose
+    estimate misses the accuracy (or compared nothing) raises :class:`AccuracyNotMetError`
+    (the result is the exception's ``result``); under ``"warn"`` it is returned (the CLI
+    warns with :meth:`Result.accuracy_miss_message`)."""
+
+    @functools.wraps(run)
+    def checked(scenario, *args, **kwargs) -> Result:
+        res = run(scenario, *args, **kwargs)
+        if getattr(getattr(scenario, "numerics", None), "on_accuracy_miss", "warn") == "error":
+            message = res.accuracy_miss_message()
+            if message is not None:
+                raise AccuracyNotMetError(message, res)
+        return res
+
+    return checked
+
+
+@_accuracy_policy
 def simulate(scenario, *, progress: Callable[[float, float], None] | None = None,
              track_shape: bool = False, solver: DrainageSolver | None = None,
              min_dimple_depth: float = 1e-12, method: str = "ndf",
@@ -62,7 +92,10 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     below ``numerics.accuracy`` (screened by the pilot run's deformation; the bound is then the
     error estimate, method ``"rigid_first_order"``); ``shortcuts=True`` asks for the rigid
     wall's ODE with explicit numerics too, ``shortcuts=False`` never uses either. A
-    caller-supplied ``solver`` is integrated as it is (no estimate). ``keep_gaps=True``
+    caller-supplied ``solver`` is integrated as it is (no estimate). A ``progress`` object
+    with a ``forecast`` method is given the run's
+    :class:`~drainage_model.solver.forecast.Forecast` once the grid is planned, before the
+    run starts. ``keep_gaps=True``
     keeps the nodal gaps of every output and profile time in ``result.extra["gaps"]`` (with
     ``extra["gap_times"]`` and the nodes ``extra["gap_r"]``), for error measurements.
     """
@@ -99,19 +132,25 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         if stiff is not None:
             stiff.stats["wall_time"] = _time.perf_counter() - wall0  # pilot and bound included
             return stiff
+    notify = getattr(progress, "forecast", None)
+    if callable(notify):  # a progress object that reports the cost before the run
+        from .forecast import forecast_run
+
+        notify(forecast_run(scenario, plan, companion=error_estimate))
     sol = DrainageSolver(scenario, grid=plan.grid, rtol=plan.rtol, max_step=plan.max_step)
     sol.plan = plan
     setup_time = _time.perf_counter() - wall0
     opts = dict(track_shape=track_shape, min_dimple_depth=min_dimple_depth,
                 keep_gaps=error_estimate or keep_gaps)
     res = run_protocol(scenario, sol, wall0=wall0, setup_time=setup_time, progress=progress,
-                       **opts)
+                       sample_steps=STEP_SAMPLES if error_estimate else 0, **opts)
     if not error_estimate:
         if keep_gaps:
             res.extra["gap_r"] = sol.grid.r.copy()
         return res
     fine_grid, fine_rtol = sol.grid, sol.rtol
-    comp = _run(scenario, plan.companion, plan.companion_rtol, opts, max_step=plan.max_step)
+    comp = _run(scenario, plan.companion, plan.companion_rtol, opts, max_step=plan.max_step,
+                sample_times=res.extra["gap_times"])
     est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
     refinements = 0
     while (not est.met and plan.origin == "accuracy" and refinements < MAX_REFINEMENTS
@@ -123,13 +162,19 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         else:  # an explicit rtol: the companion needs its own, larger tolerance
             plan = dc.replace(plan, companion_rtol=COMPANION_RTOL_FACTOR * plan.rtol)
             comp = _run(scenario, plan.companion, plan.companion_rtol, opts,
-                        max_step=plan.max_step)
+                        max_step=plan.max_step, sample_steps=STEP_SAMPLES)
+        if callable(notify):  # the repeated run's own forecast (twice the nodes)
+            from .forecast import forecast_run
+
+            notify(forecast_run(scenario, plan, companion=False, refinement=refinements))
         res = _run(scenario, plan.grid, plan.rtol, opts, progress=progress,
-                   max_step=plan.max_step)
+                   max_step=plan.max_step, sample_times=comp.extra["gap_times"],
+                   sample_steps=STEP_SAMPLES)
         fine_grid, fine_rtol = plan.grid, plan.rtol
         est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
     if keep_gaps:
         res.extra["gap_r"] = fine_grid.r.copy()
+        _drop_samples(res)
     for r in (comp,) if keep_gaps else (res, comp):
         r.extra.pop("gaps", None)
         r.extra.pop("gap_times", None)
@@ -140,6 +185,14 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
                      companion_rtol=plan.companion_rtol, accuracy_refinements=refinements,
                      pilot_wall_time=plan.pilot_wall_time, grid_origin=plan.origin)
     return res
+
+
+def _drop_samples(res: Result) -> None:
+    """Keep the gaps of ``res`` at its output and profile times only (``keep_gaps``), not at
+    the estimate's samples."""
+    t = res.extra["gap_times"]
+    keep = np.isin(t, res.time) | np.isin(t, [q.time for q in res.profiles])
+    res.extra["gap_times"], res.extra["gaps"] = t[keep], res.extra["gaps"][keep]
 
 
 def _beyond_film(scenario) -> str:
@@ -156,11 +209,15 @@ def _beyond_film(scenario) -> str:
     return " and ".join(parts)
 
 
-def _run(scenario, grid, rtol, opts, progress=None, max_step=None) -> Result:
+def _run(scenario, grid, rtol, opts, progress=None, max_step=None, sample_times=None,
+         sample_steps: int = 0) -> Result:
+    """One run of a Richardson pair, its gaps also at ``sample_times`` (the other run's
+    samples) and at up to ``2 sample_steps`` of its own steps (:func:`.run_protocol`)."""
     t0 = _time.perf_counter()
     sol = DrainageSolver(scenario, grid=grid, rtol=rtol, max_step=max_step)
     return run_protocol(scenario, sol, wall0=t0, setup_time=_time.perf_counter() - t0,
-                        progress=progress, **opts)
+                        progress=progress, sample_times=sample_times, sample_steps=sample_steps,
+                        **opts)
 
 
 def _estimate(scenario, fine: Result, comp: Result, grid, plan, rtol) -> ErrorEstimate:
