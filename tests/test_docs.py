@@ -8,14 +8,20 @@ from __future__ import annotations
 
 import os
 import re
+import shutil
+import subprocess
+import sys
+import warnings
 from pathlib import Path
 
+import pytest
 from markdown_blocks import REPO, RUNNABLE, blocks, run_block  # tests/ is on sys.path
 
 from drainage_model.cli import build_parser
 
 README = REPO / "README.md"
 BLOCK_TIMEOUT = 600.0
+DOCS_TIMEOUT = 1800.0
 
 
 def _subcommands() -> list[str]:
@@ -61,3 +67,55 @@ def test_readme_code_blocks_run(tmp_path: Path):
 def test_readme_blocks_are_labelled():
     """Every fence names its language, so none is left out of the run by accident."""
     assert all(b.language for b in blocks(README))
+
+
+def test_documentation_site_builds_without_warnings(tmp_path: Path):
+    """The site builds from the sources with every warning an error; the cheap tutorials
+    execute on the way (docs/conf.py lists the rest, run with DRAINAGE_DOCS_EXECUTE=all)."""
+    pytest.importorskip("sphinx")
+    pytest.importorskip("myst_nb")
+    cmd = [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html",
+           "-d", str(tmp_path / "doctrees"), str(REPO / "docs"), str(tmp_path / "html")]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=_env(), capture_output=True, text=True,
+                          timeout=DOCS_TIMEOUT)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-8000:]
+    html = (tmp_path / "html" / "guide" / "scenarios.html").read_text(encoding="utf-8")
+    assert "sphere_radius" in html and "1 µm to 1 m" in html  # the generated key table
+    assert "Possible choices" in (tmp_path / "html" / "guide" / "command_line.html").read_text(
+        encoding="utf-8")
+
+
+def _pages_with_examples() -> list[Path]:
+    """Documentation pages whose code blocks are examples (the tutorials are executed by the
+    site build; the performance pages' commands are the benchmarks that write them)."""
+    docs = REPO / "docs"
+    skip = {"_build", "tutorials", "performance", "jupyter_execute"}
+    return sorted(p for p in docs.rglob("*.md")
+                  if not skip & set(p.relative_to(docs).parts[:-1]))
+
+
+@pytest.mark.parametrize("page", _pages_with_examples(),
+                         ids=lambda p: str(p.relative_to(REPO / "docs")))
+def test_documentation_code_blocks_run(page: Path, tmp_path: Path):
+    """Each page's blocks run in order in a folder holding a copy of examples/ (as
+    ``drainage examples --output examples`` makes it)."""
+    shutil.copytree(REPO / "examples", tmp_path / "examples")
+    for name in ("fig4b.toml", "fig4a.toml"):  # a sweep example's base, beside the sweep
+        shutil.copy(REPO / "examples" / name, tmp_path / name)
+    for block in blocks(page):
+        if block.language in RUNNABLE and not block.skip_reason:
+            run_block(block, tmp_path, _env(), BLOCK_TIMEOUT)
+        else:
+            assert block.language in ("text", *RUNNABLE), f"{block.label}: unlabelled block"
+
+
+def test_scenario_examples_load_without_a_warning():
+    """What docs/guide/scenarios.md says of the shipped scenario files."""
+    from drainage_model.scenario.toml_io import load_scenario
+
+    for path in sorted((REPO / "examples").glob("*.toml")):
+        if path.name.startswith("sweep_"):
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            load_scenario(path)
