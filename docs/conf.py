@@ -42,7 +42,7 @@ myst_heading_anchors = 3
 suppress_warnings = ["myst.header"]
 
 # Tutorials that only `DRAINAGE_DOCS_EXECUTE=all` executes (see docs/README.md).
-FULL_ONLY = ["tutorials/ssp_libcosim.md"]
+FULL_ONLY = ["tutorials/ssp_libcosim.md", "tutorials/surface_forces_bounce.md"]
 nb_execution_mode = "force"
 nb_execution_timeout = 900
 nb_execution_raise_on_error = True

@@ -56,6 +56,13 @@ def test_readme_has_no_dates_issue_numbers_or_history():
     assert "former" not in text.lower()
 
 
+def test_readme_links_point_to_files_in_the_repository():
+    text = README.read_text(encoding="utf-8")
+    for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", text):
+        if "://" not in target:
+            assert (REPO / target).exists(), target
+
+
 def test_readme_code_blocks_run(tmp_path: Path):
     runnable = [b for b in blocks(README) if b.language in RUNNABLE and not b.skip_reason]
     assert {b.language for b in runnable} == {"python", "sh", "toml"}
