@@ -51,6 +51,7 @@ import numpy as np  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "stress"))
 
+from doc_page import captured, write_section  # noqa: E402  (benchmarks/ is sys.path[0])
 from envelope import FIG4B, Case, Outcome, run_case  # noqa: E402
 
 STATUS_ORDER = ("ok", "contact", "refused", "solver_error", "step_limit", "wall_limit",
@@ -247,6 +248,21 @@ def plot(specs: dict[str, dict], results: dict[str, list[Outcome]], path: Path) 
 
 
 def main(argv=None) -> int:
+    """Run the map and write its section of docs/performance/stability_map.md."""
+    with captured() as out:
+        status, args = _run(argv)
+    if not args.quick and args.page:
+        kind = "accuracy" if args.accuracy is not None else "fixed"
+        command = "python benchmarks/stability_map.py" + (
+            f" --accuracy {args.accuracy:g}" if args.accuracy is not None else "")
+        figure = "../" + Path(args.out).name if Path(args.out).parent == ROOT / "docs" else None
+        page = write_section("stability_map.md", f"stability_map.py ({kind} numerics)",
+                             command, out.getvalue(), figure=figure)
+        print(f"wrote {page}")
+    return status
+
+
+def _run(argv=None) -> tuple[int, argparse.Namespace]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", type=int, default=200, help="radial nodes (default 200)")
     parser.add_argument("--rtol", type=float, default=1e-6, help="rtol (default 1e-6; atol "
@@ -256,6 +272,9 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="a few points per axis")
     parser.add_argument("--accuracy", type=float, default=None,
                         help="nm at h0 = 1974 nm: accuracy-driven numerics (scaled with h0)")
+    parser.add_argument("--no-page", dest="page", action="store_false",
+                        help="do not rewrite docs/performance/stability_map.md (--quick never "
+                             "does)")
     args = parser.parse_args(argv)
     base = Case(nodes=args.nodes, rtol=args.rtol)
     if args.accuracy is not None:
@@ -296,7 +315,7 @@ def main(argv=None) -> int:
         print(f"  {o.status:12s} {o.case.label()}: {o.message[:160]}{extra}")
     plot(specs, results, Path(args.out))
     print(f"\nwrote {args.out}")
-    return 1 if any(o.status == "violation" for o in notable) else 0
+    return (1 if any(o.status == "violation" for o in notable) else 0), args
 
 
 if __name__ == "__main__":

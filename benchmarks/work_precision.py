@@ -2,6 +2,8 @@
 
 Run:  python benchmarks/work_precision.py [--quick] [--repeat 3] [--png docs/work_precision.png]
 
+Writes what it prints into docs/performance/work_precision.md (not with --quick or --no-page).
+
 For each scene (the paper's Fig. 4a, Fig. 4b with h_s = 0 and 35 nm, constant force, a thick
 and a thin coating) it measures
 
@@ -53,6 +55,8 @@ from scipy.interpolate import CubicSpline  # noqa: E402
 from threadpoolctl import threadpool_limits  # noqa: E402
 
 threadpool_limits(limits=1, user_api="blas")
+
+from doc_page import captured, write_section  # noqa: E402  (benchmarks/ is sys.path[0])
 
 from drainage_model.physics import elastic_cache as ec  # noqa: E402
 from drainage_model.physics.elastic_operator import elastic_matrix_for  # noqa: E402
@@ -407,12 +411,25 @@ def plot(path: Path, data: dict) -> None:
 
 # ------------------------------------------------------------------ main
 def main(argv=None) -> None:
+    """Run the benchmark and write its section of docs/performance/work_precision.md."""
+    with captured() as out:
+        args = _run(argv)
+    if not args.quick and args.page:
+        page = write_section("work_precision.md", "work_precision.py",
+                             "python benchmarks/work_precision.py", out.getvalue(),
+                             figure="../work_precision.png")
+        print(f"wrote {page}")
+
+
+def _run(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
                     help="reduced run: 2 scenes, N 100/200, 3 rtols, coupled picard only")
     ap.add_argument("--repeat", type=int, default=3, help="timing repeats (minimum taken)")
     ap.add_argument("--png", type=Path, default=ROOT / "docs" / "work_precision.png")
     ap.add_argument("--scenes", nargs="*", default=None, help="subset of scene names")
+    ap.add_argument("--no-page", dest="page", action="store_false",
+                    help="do not rewrite docs/performance/work_precision.md (--quick never does)")
     args = ap.parse_args(argv)
     quick = args.quick
     all_scenes = scenes()
@@ -597,6 +614,7 @@ def main(argv=None) -> None:
     plot(args.png, data)
     print(f"\nwrote {args.png} (total benchmark time {time.perf_counter() - t_start:.0f} s)")
     sys.stdout.flush()
+    return args
 
 
 if __name__ == "__main__":
