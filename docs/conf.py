@@ -45,6 +45,7 @@ suppress_warnings = ["myst.header"]
 FULL_ONLY = ["tutorials/ssp_libcosim.md", "tutorials/surface_forces_bounce.md"]
 nb_execution_mode = "force"
 nb_execution_timeout = 900
+nb_execution_in_temp = True  # the tutorials write files (FMUs, CSVs): into a temporary folder
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_execution_excludepatterns = [] if os.environ.get("DRAINAGE_DOCS_EXECUTE") == "all" \
