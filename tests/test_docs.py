@@ -67,8 +67,15 @@ def test_readme_code_blocks_run(tmp_path: Path):
     runnable = [b for b in blocks(README) if b.language in RUNNABLE and not b.skip_reason]
     assert {b.language for b in runnable} == {"python", "sh", "toml"}
     outputs = [run_block(b, tmp_path, _env(), BLOCK_TIMEOUT) for b in runnable]
-    assert "wimple" in "".join(outputs)
-    assert "central gap at 120 s: 19.10 nm" in "".join(outputs)
+    printed = "".join(outputs)
+    assert "wimple" in printed
+    assert "central gap at 120 s: 19.10 nm" in printed
+    # the summary the README quotes is today's: the Python example prints the same run
+    text = README.read_text(encoding="utf-8")
+    gap, err = map(float, re.search(r"central gap +([\d.]+) nm ± ([\d.]+) nm", text).groups())
+    got_gap, got_err = map(float, re.search(r"h\(0\) = ([\d.]+) nm.*\n.*estimated error "
+                                            r"([\d.]+) nm", printed).groups())
+    assert abs(got_gap - gap) <= 0.005 and abs(got_err - err) <= 0.002
 
 
 def test_readme_blocks_are_labelled():
