@@ -304,6 +304,35 @@ class DisjoiningPressure:
         ``W(inf) = 0``; Derjaguin's sphere-plate force is ``2 pi R W(D)``."""
         return self._parts(np.asarray(h, dtype=float))[2]
 
+    def energy_scalar(self, h: float) -> tuple[float, float]:
+        """``(W(h), Pi(h))`` at one gap ``h`` (m, > 0) in Python floats: the same closed forms
+        as :meth:`energy` without numpy's per-call cost (the scalar ODE of a rigid wall
+        evaluates them ~10^4 times per run)."""
+        h = float(h)
+        W = Pi = 0.0
+        if self._A != 0.0:
+            p, _, w = self._vdw(h)
+            W, Pi = W + float(w), Pi + float(p)
+        if self._edl:
+            p, _, w = self._double_layer(h)
+            W, Pi = W + float(w), Pi + float(p)
+        return W, Pi
+
+    def sphere_force(self, D: float, R: float, r_max: float) -> tuple[float, float]:
+        """``(F_s, dF_s/dD)`` (N, N/m): the surface force on a *rigid* paraboloid of radius
+        ``R`` at the closest gap ``D``, integrated over the domain ``r <= r_max``.
+
+        With ``h = D + r^2/2R`` (so ``2 pi r dr = 2 pi R dh``) the integral is exact in one
+        dimension for any ``Pi``: ``F_s = int_0^r_max 2 pi r Pi(h) dr = 2 pi R int_D^(D +
+        Lambda) Pi dh = 2 pi R [W(D) - W(D + Lambda)]``, ``Lambda = r_max^2/2R``: Derjaguin's
+        ``2 pi R W(D)`` (module doc) is exact for a paraboloid, the finite domain included;
+        ``dF_s/dD = 2 pi R [Pi(D + Lambda) - Pi(D)]``."""
+        lam = r_max * r_max / (2.0 * R)
+        w0, p0 = self.energy_scalar(D)
+        w1, p1 = self.energy_scalar(D + lam)
+        c = 2.0 * math.pi * R
+        return c * (w0 - w1), c * (p1 - p0)
+
     def summary(self) -> list[str]:
         """One line per force that is on, in the units users think in, e.g. ``"van der Waals:
         A = 4e-19 J (attractive), 9-3 regularisation z0 = 0.3 nm, adhesion energy 88.4

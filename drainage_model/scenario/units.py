@@ -6,6 +6,14 @@ Scenario files give quantities as strings such as ``"54 um"``, ``"1.05 MPa"``, `
 unit registry is created on first use (it takes about half a second) and cached, so importing this
 module is cheap and no registry exists at import. Temperatures may be given in offset units:
 ``"25 degC"`` is 298.15 K (the registry converts offset units to kelvin; a bare number is kelvin).
+
+Fast path: building pint's registry costs 0.6-0.8 s per process, more than a whole run of most
+scenario files, so ``"<number> <unit>"`` with a unit of :data:`FAST_UNITS` (the SI units and
+their usual prefixes that scenario files use) of the expected dimension is converted by the
+table, ``magnitude x factor`` rounded to 15 significant digits exactly as the pint path rounds
+it (the factors are exact decimal powers, or ``pi/180``, 60, 3600); everything else (offset
+temperatures, compound or unusual units, a wrong dimension and its error message) goes to pint.
+tests/scenario/test_units_fast_path.py checks the table against pint, value for value.
 """
 
 from __future__ import annotations
@@ -13,11 +21,12 @@ from __future__ import annotations
 import functools
 import math
 import numbers
+import re
 from typing import Any
 
 from .errors import ParameterError
 
-__all__ = ["DIMENSIONS", "EXAMPLES", "to_si", "format_quantity", "unit_factor"]
+__all__ = ["DIMENSIONS", "EXAMPLES", "FAST_UNITS", "to_si", "format_quantity", "unit_factor"]
 
 #: Physical dimension name -> SI unit expression.
 DIMENSIONS: dict[str, str] = {
@@ -66,6 +75,57 @@ _FACTORS: dict[str, float] = {
     "mol/m^3": 1.0, "M": 1e3, "mM": 1.0, "uM": 1e-3, "µM": 1e-3,
     "K": 1.0,
 }
+
+def _fast_units() -> dict[str, tuple[float, str]]:
+    """unit text -> (SI factor, SI unit expression) for the fast path (module doc)."""
+    prefixes = {"": 1.0, "k": 1e3, "M": 1e6, "G": 1e9, "c": 1e-2, "m": 1e-3, "u": 1e-6,
+                "µ": 1e-6, "n": 1e-9, "p": 1e-12, "f": 1e-15}
+    small = ("", "m", "u", "µ", "n")
+    table: dict[str, tuple[float, str]] = {}
+
+    def add(names, base: str, si: str, scale: float = 1.0) -> None:
+        for p in names:
+            table[p + base] = (prefixes[p] * scale, si)
+
+    add(("", "k", "c", "m", "u", "µ", "n", "p", "f"), "m", "m")
+    add(("", "m", "u", "µ", "n", "p"), "s", "s")
+    table.update({"min": (60.0, "s"), "h": (3600.0, "s")})
+    add(("", "k", "M", "G"), "Pa", "Pa")
+    add(("", "m"), "Pa*s", "Pa*s")
+    add(("", "m", "u", "µ", "n"), "N", "N")
+    add(small, "N/m", "N/m")
+    add(("", "k", "m", "u", "µ"), "g", "kg", 1e-3)
+    add(("", "m", "u", "µ", "n", "p", "f"), "J", "J")
+    table["zJ"] = (1e-21, "J")
+    add(("", "m", "u", "µ"), "V", "V")
+    add(("", "m", "u", "µ", "n"), "M", "mol/m^3", 1e3)
+    table["mol/m^3"] = (1.0, "mol/m^3")
+    table["K"] = (1.0, "K")
+    add(("", "k", "m"), "Hz", "Hz")
+    table.update({"rad": (1.0, "rad"), "deg": (math.pi / 180.0, "rad")})
+    for length in ("m", "mm", "um", "µm", "nm"):
+        table[length + "/s"] = (table[length][0], "m/s")
+    return table
+
+
+#: Units converted without pint (module doc): unit text -> (SI factor, SI unit expression).
+FAST_UNITS: dict[str, tuple[float, str]] = _fast_units()
+_QUANTITY = re.compile(r"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(\S+)")
+
+
+def _fast_si(text: str, si: str) -> float | None:
+    """``text`` in SI by :data:`FAST_UNITS`, or None where pint must decide."""
+    m = _QUANTITY.fullmatch(text)
+    if m is None:
+        return None
+    entry = FAST_UNITS.get(m.group(2))
+    if entry is None or entry[1] != si:
+        return None
+    magnitude = float(m.group(1)) * entry[0]
+    if m.group(2) != si and math.isfinite(magnitude):
+        magnitude = float(f"{magnitude:.15g}")  # as the pint path rounds (to_si)
+    return magnitude
+
 
 _INFINITIES = {"inf": math.inf, "+inf": math.inf, "infinity": math.inf, "+infinity": math.inf,
                "-inf": -math.inf, "-infinity": -math.inf}
@@ -124,6 +184,9 @@ def to_si(value: Any, dimension: str, name: str) -> float:
         return float(text)
     except ValueError:
         pass
+    fast = _fast_si(text, si) if si else None
+    if fast is not None:
+        return fast
     ureg = _registry()
     try:
         quantity = ureg.Quantity(text)
@@ -161,6 +224,8 @@ def unit_factor(unit: str) -> float:
 def _unit_factor(unit: str) -> float:
     if unit in _FACTORS:
         return _FACTORS[unit]
+    if unit in FAST_UNITS:
+        return FAST_UNITS[unit][0]
     ureg = _registry()
     return float(ureg.Quantity(1.0, unit).to_base_units().magnitude)
 

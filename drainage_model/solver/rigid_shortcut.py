@@ -60,20 +60,30 @@ import time as _time
 
 import numpy as np
 from numpy.polynomial import legendre as _leg
-from scipy.integrate import solve_ivp
 
 from ..physics.lubrication import LubricationOperator, Mobility
 from ..physics.morphology import classify_profile
+from ..physics.root_finding import brentq
+from ..physics.surface_forces import disjoining_pressure_for
 from .result import ContactEvent
+from .scalar_ode import StepLimitReached, integrate_scalar
 
 __all__ = ["simulate_rigid_scalar", "rigid_shortcut_error_bound", "rigid_shortcut_error_terms",
-           "film_factor", "fv_film_factor", "SAFETY", "C_HS_RATE", "C_HS_ACCEL", "U0_HS"]
+           "film_factor", "fv_film_factor", "scalar_shortcut_applies", "SAFETY", "C_HS_RATE",
+           "C_HS_ACCEL", "U0_HS", "ODE_RTOL", "COMPANION_ODE_RTOL"]
 
 SAFETY = 2.0
 C_HS_RATE = 1305.0 * math.sqrt(2.0) * math.pi**2 / 2048.0  # 8.893963
 C_HS_ACCEL = 27.0 * math.sqrt(2.0) * math.pi**3 / 16.0  # 73.99603
 U0_HS = 3.0 * math.pi / math.sqrt(2.0)  # 6.6643
 _ODE_RTOL = 1e-12
+#: Tolerance of the scalar ODE run and of its companion run (the error estimate is their
+#: difference, dominated by the companion's error: an upper estimate of the run's)
+ODE_RTOL = 1e-11
+COMPANION_ODE_RTOL = 1e-9
+#: Contact gaps and kinds as the grid model's stepper declares them (stepper.py):
+#: VDW_CONTACT_GAP under a bare van der Waals attraction, 3^(1/6) z0 with the 9-3 law
+VDW_CONTACT_GAP = 1.65e-10
 #: Tolerance of the first-order sensitivity ODE: the terms are estimates used with SAFETY = 2,
 #: so 1e-7 of them is plenty (was 1e-9: 2.5x the cost for digits no decision uses).
 _SENSITIVITY_RTOL = 1e-7
@@ -167,6 +177,30 @@ class _Model:
         self.atol_gap = scenario.numerics.atol
         self.contact_gap = 0.0 if self.hs > 0 else self.atol_gap
         self.on_contact = scenario.numerics.on_contact
+        # a constant force on a sphere held by the spring (k S = F - F_a, eq. 6); none under
+        # prescribed motion (apparatus doc)
+        self.applied = 0.0 if math.isinf(self.k) else float(ap.applied_force or 0.0)
+        # surface forces: the exact force on the paraboloid (DisjoiningPressure.sphere_force)
+        self.surface = disjoining_pressure_for(scenario)
+        self.contact_kind = "closed"
+        if self.surface is not None:
+            sf = scenario.surface_forces
+            z0 = sf.equilibrium_gap if sf.van_der_waals else None
+            if z0 is not None and 3.0 ** (1.0 / 6.0) * z0 > self.contact_gap:
+                self.contact_gap = 3.0 ** (1.0 / 6.0) * z0
+                self.contact_kind = "adhesive"
+            elif z0 is None and sf.hamaker_constant > 0:
+                self.contact_gap = max(self.contact_gap, VDW_CONTACT_GAP)
+
+    def fs(self, D: float) -> float:
+        """Surface force on the rigid paraboloid at the gap D (N, > 0 repulsive)."""
+        if self.surface is None:
+            return 0.0
+        return self.surface.sphere_force(D, self.R, self.r_max)[0]
+
+    def film_force(self, t: float, D: float) -> float:
+        """The film's share of the spring balance: ``k (D - h0 + X) + F_a - F_s(D)``."""
+        return self.k * (D - self.h0 + float(self.xm(t))) + self.applied - self.fs(D)
 
     def xm(self, t):
         if self.program is not None:
@@ -229,59 +263,79 @@ class _Model:
 
 
 def _integrate(model: _Model, t_eval: np.ndarray, t_end: float, drag_factor=None,
-               force_offset=None, rtol: float = _ODE_RTOL):
+               force_offset=None, rtol: float = ODE_RTOL):
     """D(t) at ``t_eval`` for ``a(D) factor (-Ddot) + offset = F_spring``; contact event.
 
-    ``drag_factor(t, D)`` and ``force_offset(t, D)`` perturb the rigid law (None: rigid)."""
+    ``drag_factor(t, D)`` and ``force_offset(t, D)`` perturb the rigid law (None: rigid).
+    Dormand-Prince (:mod:`.scalar_ode`); LSODA (``scipy.integrate``) only where that is stiff
+    (a very stiff spring: the relaxation time ``a/k`` far below the run)."""
     pieces = model.pieces(t_end)
     nfev = 0
 
-    def rhs(t, y):
-        D = y[0]
-        F = model.k * (D - model.h0 + float(model.xm(t)))
+    def rhs(t, D):
+        F = model.film_force(t, D)
         if force_offset is not None:
             F = F - force_offset(t, D)
         a = model.drag * float(model.g(D))
         if drag_factor is not None:
             a *= drag_factor(t, D)
-        return [-F / a]
+        return -F / a
 
-    def contact(t, y):
-        return y[0] - model.contact_gap
-
-    contact.terminal = model.on_contact == "stop"
-    contact.direction = -1
+    terminal = model.on_contact == "stop"
     D0 = model.h0
     ts, Ds = [], []
     t_contact = None
     for i, (t0, t1) in enumerate(zip(pieces[:-1], pieces[1:], strict=True)):
         lo = (t_eval >= t0) if i == 0 else (t_eval > t0)
         sel = t_eval[lo & (t_eval <= t1)]
-        ev = np.union1d(sel, [t1])
-        # not stiff on the drainage time scale; LSODA switches to BDF if it ever is
-        sol = solve_ivp(rhs, (t0, t1), [D0], method="LSODA", t_eval=ev, rtol=rtol,
-                        atol=1e-12 * rtol * model.h0, events=contact)
-        nfev += sol.nfev
-        if sol.status < 0:
-            raise RuntimeError(f"rigid shortcut ODE failed: {sol.message}")
-        keep = np.isin(sol.t, sel)
-        ts.extend(sol.t[keep].tolist())
-        Ds.extend(sol.y[0][keep].tolist())
-        if sol.t_events[0].size and t_contact is None:
-            t_contact = float(sol.t_events[0][0])
-            if contact.terminal:
+        level = model.contact_gap if t_contact is None else None
+        try:
+            sol = integrate_scalar(rhs, t0, t1, D0, sel, rtol=rtol, atol=1e-12 * rtol * model.h0,
+                                   level=level, terminal=terminal)
+            t_s, y_s, t_ev, y_ev, y_end = sol.t, sol.y, sol.t_event, sol.y_event, sol.y_end
+        except StepLimitReached:
+            t_s, y_s, t_ev, y_ev, y_end, nf = _integrate_lsoda(rhs, t0, t1, D0, sel, rtol,
+                                                               model, level, terminal)
+            nfev += nf
+        else:
+            nfev += sol.nfev
+        ts.extend(t_s.tolist())
+        Ds.extend(y_s.tolist())
+        if t_ev is not None and t_contact is None:
+            t_contact = float(t_ev)
+            if terminal:
                 ts.append(t_contact)
-                Ds.append(float(sol.y_events[0][0][0]))
+                Ds.append(float(y_ev))
                 break
-        D0 = float(sol.y[0, -1])
+        D0 = float(y_end)
     return np.array(ts), np.array(Ds), t_contact, nfev
+
+
+def _integrate_lsoda(rhs, t0, t1, D0, sel, rtol, model, level, terminal):
+    """The stiff case of :func:`_integrate` by ``solve_ivp`` LSODA (same outputs)."""
+    from scipy.integrate import solve_ivp  # ~0.7 s to import: only where it is needed
+
+    def contact(t, y):
+        return y[0] - (level if level is not None else -math.inf)
+
+    contact.terminal = terminal
+    contact.direction = -1
+    ev = np.union1d(sel, [t1])
+    sol = solve_ivp(lambda t, y: [rhs(t, y[0])], (t0, t1), [D0], method="LSODA", t_eval=ev,
+                    rtol=rtol, atol=1e-12 * rtol * model.h0,
+                    events=contact if level is not None else None)
+    if sol.status < 0:
+        raise RuntimeError(f"rigid shortcut ODE failed: {sol.message}")
+    keep = np.isin(sol.t, sel)
+    t_ev = y_ev = None
+    if level is not None and sol.t_events[0].size:
+        t_ev, y_ev = float(sol.t_events[0][0]), float(sol.y_events[0][0][0])
+    return sol.t[keep], sol.y[0][keep], t_ev, y_ev, float(sol.y[0, -1]), sol.nfev
 
 
 def _program_contact(model: _Model, t_end: float) -> float | None:
     """First time the prescribed ``D = h0 - X(t)`` of a motor program reaches the contact gap
     (linear pieces exactly; with an oscillation, 32 samples per period then a root solve)."""
-    from scipy.optimize import brentq
-
     prog = model.program
     osc = prog.oscillation
     pieces = model.pieces(t_end)
@@ -324,7 +378,7 @@ def _prescribed(model: _Model, t_eval: np.ndarray, t_end: float):
     return t_eval, D, t_contact, 0
 
 
-def simulate_rigid_scalar(scenario, *, track_shape: bool = False):
+def simulate_rigid_scalar(scenario, *, track_shape: bool = False, rtol: float = ODE_RTOL):
     """Run ``scenario`` as a rigid wall with the scalar ODE (module doc); returns a
     :class:`~drainage_model.solver.result.Result` like ``simulate`` (central gap = minimum gap
     = separation ``D``, central deformation 0, profiles on the scenario's default grid with
@@ -348,17 +402,19 @@ def simulate_rigid_scalar(scenario, *, track_shape: bool = False):
     if math.isinf(m.k):
         ts, Ds, t_c, nfev = _prescribed(m, t_all, pr.end_time)
     else:
-        ts, Ds, t_c, nfev = _integrate(m, t_all, pr.end_time)
+        ts, Ds, t_c, nfev = _integrate(m, t_all, pr.end_time, rtol=rtol)
     xm = m.xm(ts)
     g = m.g(Ds)
+    Fs = np.array([m.fs(D) for D in Ds.tolist()])  # the surface force, exact (module doc)
     if math.isinf(m.k):
         v = np.array([m.v_eff(t) for t in ts])
-        F = m.drag * v * g
+        F = m.drag * v * g  # the film's force; the total adds Fs
         S = np.zeros_like(F)
     else:
-        F = m.k * (Ds - m.h0 + xm)
-        S = F / m.k
-    contact = ContactEvent(time=t_c, radius=0.0) if t_c is not None else None
+        F = m.k * (Ds - m.h0 + xm) + m.applied - Fs
+        S = (F + Fs - m.applied) / m.k
+    contact = ContactEvent(time=t_c, radius=0.0, kind=m.contact_kind) if t_c is not None \
+        else None
     stopped = contact is not None and m.on_contact == "stop"
     is_out = np.isin(ts, t_out) | (stopped & (ts == ts[-1]))
     grid = default_grid(scenario)
@@ -383,7 +439,8 @@ def simulate_rigid_scalar(scenario, *, track_shape: bool = False):
                  minimum_gap_radius=zeros.copy(), central_deformation=zeros.copy(),
                  profiles=profiles, shape_class=final.shape_class,
                  dimple_radii=final.dimple_radii, contact=contact, stats=stats,
-                 shape_classes=[final.shape_class] * int(sel.sum()) if track_shape else None)
+                 shape_classes=[final.shape_class] * int(sel.sum()) if track_shape else None,
+                 series={"surface_force": Fs[sel]} if m.surface is not None else {})
     # cheap screening of the elastic neglect along the trajectory (first-order half-space,
     # module doc): the full bound is rigid_shortcut_error_bound
     e_star = scenario.coating.reduced_modulus
@@ -402,6 +459,54 @@ def simulate_rigid_scalar(scenario, *, track_shape: bool = False):
     return res
 
 
+def scalar_shortcut_applies(scenario) -> bool:
+    """True when the scalar ODE is the rigid wall's exact model: a rigid coating, a massless
+    sphere, and no contact to continue through a singular attraction (a bare van der Waals
+    law, which the grid model cannot continue either)."""
+    if scenario.coating.model != "rigid" or getattr(scenario.apparatus, "mass", 0.0):
+        return False
+    sf = getattr(scenario, "surface_forces", None)
+    if sf is None or not sf.active:
+        return True
+    bare_attraction = (sf.van_der_waals and sf.hamaker_constant > 0
+                       and sf.equilibrium_gap is None)
+    return not (bare_attraction and scenario.numerics.on_contact != "stop")
+
+
+def simulate_rigid_estimated(scenario, *, track_shape: bool = False):
+    """:func:`simulate_rigid_scalar` with its error estimate: the run at :data:`ODE_RTOL` and
+    a companion at :data:`COMPANION_ODE_RTOL`, whose difference (dominated by the companion's
+    error, so an upper estimate of the run's) is the estimate of the gap, the force and the
+    contact time; floored by ``2 rtol (h + h_s)``. There is no space error: the film law and
+    the surface force are exact in r. Under prescribed motion ``D`` is the motor's and only
+    rounding remains."""
+    from .result import ErrorEstimate
+
+    nm = scenario.numerics
+    res = simulate_rigid_scalar(scenario, track_shape=track_shape, rtol=ODE_RTOL)
+    hs = scenario.fluid.shifted_plane
+    floor = 2.0 * ODE_RTOL * (float(res.central_gap.max()) + hs) if res.time.size else 0.0
+    gap, force, t_contact = floor, 2.0 * ODE_RTOL, None
+    k = scenario.apparatus.spring_constant
+    if not math.isinf(k) and res.time.size:
+        comp = simulate_rigid_scalar(scenario, rtol=COMPANION_ODE_RTOL)
+        _, ia, ib = np.intersect1d(res.time, comp.time, return_indices=True)
+        if ia.size:
+            gap = max(gap, float(np.max(np.abs(res.central_gap[ia] - comp.central_gap[ib]))))
+            fa, fb = res.total_force[ia], comp.total_force[ib]
+            f_max = float(np.max(np.abs(res.total_force)))
+            if f_max > 0:
+                force = max(force, float(np.max(np.abs(fa - fb))) / f_max)
+        if res.contact is not None and comp.contact is not None:
+            t_contact = abs(res.contact.time - comp.contact.time)
+        res.stats["nfev"] += comp.stats["nfev"]
+    res.error_estimate = ErrorEstimate(
+        central_gap=gap, minimum_gap=gap, profile=gap, force=force, accuracy=nm.accuracy,
+        met=gap <= nm.accuracy, method="exact_rigid_ode", rtol=ODE_RTOL,
+        companion_rtol=COMPANION_ODE_RTOL, contact_time=t_contact)
+    return res
+
+
 # ------------------------------------------------------------------ error terms
 def _sensitivities(model: _Model, t_eval: np.ndarray, t_end: float, e_g, soft: bool,
                    e_star: float):
@@ -411,6 +516,8 @@ def _sensitivities(model: _Model, t_eval: np.ndarray, t_end: float, e_g, soft: b
     ``Ddot = f(t, D) = -F/a(D)``; a relative drag change ``e`` adds ``-f e`` and a force
     offset ``c`` adds ``c/a`` to ``d(dD)/dt = (df/dD) dD + ...``, ``df/dD = -k/a - f (ln g)'``.
     """
+    from scipy.integrate import solve_ivp  # ~0.7 s to import: only the soft-coating bound
+
     pieces = model.pieces(t_end)
 
     def rhs(t, y):

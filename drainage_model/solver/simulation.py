@@ -83,7 +83,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     rigid = scenario.coating.model == "rigid"
     if shortcuts is None:
         shortcuts = nm.radial_nodes is None
-    if solver is None and rigid and shortcuts and not beyond_film:
+    if solver is None and rigid and shortcuts and _scalar_applies(scenario):
         return _rigid(scenario, track_shape, keep_gaps)
     wall0 = _time.perf_counter()
     if solver is not None:
@@ -277,25 +277,24 @@ def _model_difference(scenario, plan) -> tuple[float, float] | None:
     return gap, force
 
 
-def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result:
-    """The exact scalar ODE of a rigid sphere; its estimate is the ODE's time tolerance.
-    ``keep_gaps``: the gaps D + r^2/2R at the output times on the profiles' grid."""
-    from .numerics_plan import default_grid
-    from .rigid_shortcut import _ODE_RTOL, simulate_rigid_scalar
+def _scalar_applies(scenario) -> bool:
+    from .rigid_shortcut import scalar_shortcut_applies
 
-    res = simulate_rigid_scalar(scenario, track_shape=track_shape)
+    return scalar_shortcut_applies(scenario)
+
+
+def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result:
+    """The exact scalar ODE of a rigid sphere (surface forces included), with its estimate
+    (:func:`~drainage_model.solver.rigid_shortcut.simulate_rigid_estimated`). ``keep_gaps``:
+    the gaps D + r^2/2R at the output times on the profiles' grid."""
+    from .numerics_plan import default_grid
+    from .rigid_shortcut import simulate_rigid_estimated
+
+    res = simulate_rigid_estimated(scenario, track_shape=track_shape)
     if keep_gaps:
         r = default_grid(scenario).r
         res.extra.update(gap_times=res.time.copy(), gap_r=r.copy(),
                          gaps=res.central_gap[:, None] + r[None, :] ** 2
                          / (2.0 * scenario.geometry.sphere_radius))
-    nm = scenario.numerics
-    hs = scenario.fluid.shifted_plane
-    # LSODA's global error at rtol 1e-12, bounded as 2 rtol (h + h_s): no space error
-    gap = 2.0 * _ODE_RTOL * (float(res.central_gap.max()) + hs) if res.time.size else 0.0
-    res.error_estimate = ErrorEstimate(
-        central_gap=gap, minimum_gap=gap, profile=gap, force=2 * _ODE_RTOL,
-        accuracy=nm.accuracy, met=gap <= nm.accuracy, method="exact_rigid_ode",
-        rtol=_ODE_RTOL)
     return res
 
