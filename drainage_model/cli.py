@@ -667,11 +667,15 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
         for resp in responses:
             print(f"{resp.method} domain, f = {resp.frequency:g} Hz, motor amplitude "
                   f"{format_quantity(resp.amplitude, 'nm')}:")
-            print(f"  {'distance':>12s} {'G_storage':>12s} {'G_loss':>12s} {'phase':>8s} "
-                  f"{'cost':>7s}")
+            print(f"  method: {resp.reason}")
+            print(f"  {'distance':>12s} {'G_storage':>12s} {'± error':>9s} {'G_loss':>12s} "
+                  f"{'± error':>9s} {'phase':>8s} {'cost':>7s}")
             for p in resp.points:
                 print(f"  {format_quantity(p.distance, 'nm'):>12s} {p.G_storage:12.5g} "
-                      f"{p.G_loss:12.5g} {math.degrees(p.phase):7.2f}° {p.wall_time:6.2f}s")
+                      f"{p.G_storage_error:9.2g} {p.G_loss:12.5g} {p.G_loss_error:9.2g} "
+                      f"{math.degrees(p.phase):7.2f}° {p.wall_time:6.2f}s")
+            print(f"  (G, errors in N/m; p = 0 at r_max lowers G_loss by "
+                  f"{resp.domain_loss:.3g} N/m against an infinite film)")
         if written:
             print(f"wrote {', '.join(written)} in {out.root}")
     return EXIT_OK
@@ -933,7 +937,8 @@ def build_parser() -> argparse.ArgumentParser:
                                      "oscillation and extract the first harmonic of force and "
                                      "separation (G* = -F1/D1 = G' + iG''); write "
                                      "DIR/dynamic.csv (distance, G_storage, G_loss, "
-                                     "force_amplitude, phase; SI, N/m) and DIR/dynamic.png.")
+                                     "force_amplitude, phase, G_storage_error, G_loss_error; "
+                                     "SI, N/m) and DIR/dynamic.png.")
     dyn.add_argument("scenario", metavar="SCENARIO.toml")
     dyn.add_argument("--frequency", required=True, metavar="F",
                      help='oscillation frequency, e.g. "10 Hz"; a comma-separated list runs '
@@ -942,9 +947,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help='motor oscillation amplitude, e.g. "0.5 nm"')
     dyn.add_argument("--distances", required=True, metavar="LIST",
                      help='mean distances: "20 nm, 50 nm" or "20 nm..2 um:12" (12 log-spaced)')
-    dyn.add_argument("--method", choices=("time", "frequency"), default="time",
-                     help="time: the full model stepped through the oscillation (default); "
-                          "frequency: the linearised small-amplitude solve")
+    dyn.add_argument("--method", choices=("auto", "time", "frequency"), default="auto",
+                     help="auto (default): frequency where the response is linear (amplitude "
+                          "<= 0.02 of every distance, no surface forces), else time; time: the "
+                          "full model stepped through the oscillation (gap accuracy 1 %% of "
+                          "the amplitude); frequency: the linearised small-amplitude solve")
     dyn.add_argument("-w", "--workers", type=_positive_int, metavar="N",
                      help="Dask worker processes for several frequencies (1: in this process)")
     dyn.add_argument("-o", "--output", metavar="DIR", help="write DIR/dynamic.csv and .png")

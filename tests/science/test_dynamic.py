@@ -110,7 +110,8 @@ def test_csv_columns(tmp_path):
     lines = [ln for ln in path.read_text().splitlines() if not ln.startswith("#")]
     assert lines[0].split(",") == list(DYNAMIC_COLUMNS)
     rows = np.array([[float(x) for x in ln.split(",")] for ln in lines[1:]])
-    assert rows.shape == (2, 5)
+    assert rows.shape == (2, 7)  # with the error estimates G_storage_error, G_loss_error
+    assert np.all(rows[:, 6] > 0) and np.all(rows[:, 6] < 1e-3 * rows[:, 2])
     np.testing.assert_array_equal(rows[:, 0], [100e-9, 200e-9])
     assert rows[0, 2] == pytest.approx(2 * rows[1, 2], rel=0.01)  # G'' ~ 1/D
 
