@@ -12,11 +12,16 @@ the spring balance (eq. 6) ``F = k (D - h_0 + X_m(t))`` closes the scalar ODE
 
 .. math::  \\dot D = -\\frac{k (D - h_0 + X_m(t))}{6\\pi\\eta R^2 g(D)}
 
-(``k = inf``: ``D = h_0 - X_m``, ``F = 6 pi eta R^2 V g``). :func:`simulate_rigid_scalar` integrates
-it to rtol 1e-12 (``solve_ivp`` LSODA) with the protocol's motor stop and a contact event
-(``D = 0`` with ``h_s > 0``, as in the stepper), and returns the same
-:class:`~drainage_model.solver.result.Result` as ``simulate``. Cost: ~10-50 ms instead of the
-PDE solve and the elastic matrix.
+(``k = inf``: ``D = h_0 - X_m``, ``F = 6 pi eta R^2 V g``). With surface forces and an applied
+force ``F_a`` the balance is ``k (D - h_0 + X_m) + F_a = 6 pi eta R^2 (-Ddot) g(D) + F_s(D)``,
+``F_s = 2 pi R [W(D) - W(D + Lambda)]`` exactly
+(:meth:`~drainage_model.physics.surface_forces.DisjoiningPressure.sphere_force`; derivation in
+docs/performance/scene_costs.md), with the grid model's contact gaps and kinds.
+:func:`simulate_rigid_scalar` integrates it (Dormand-Prince, :mod:`.scalar_ode`, at
+:data:`ODE_RTOL`; LSODA where that is stiff) with the protocol's motor program and a contact
+event, and returns the same :class:`~drainage_model.solver.result.Result` as ``simulate``;
+:func:`simulate_rigid_estimated` adds the estimate from a companion run. Cost: ~10-70 ms
+instead of the PDE solve.
 
 What it differs from the full solver by (:func:`rigid_shortcut_error_terms`):
 
