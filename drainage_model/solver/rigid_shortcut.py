@@ -89,6 +89,14 @@ COMPANION_ODE_RTOL = 1e-9
 #: Contact gaps and kinds as the grid model's stepper declares them (stepper.py):
 #: VDW_CONTACT_GAP under a bare van der Waals attraction, 3^(1/6) z0 with the 9-3 law
 VDW_CONTACT_GAP = 1.65e-10
+#: The grid model reports a contact of kind "snap" where its steps collapse below SNAP_GAP
+#: under an attraction (stepper.py). Its steps cannot follow a film closing on a time scale
+#: D/|Ddot| far below the time t (the step floor is 10 ulp of t): measured, a rigid sphere on
+#: the spring in a 1e-5 Pa s fluid closing at D/|Ddot| = 6.6e-10 t at 1 nm snapped, at 2.4e-8 t
+#: it closed at 0.165 nm; Fig. 4b's oil closes at 4.5e-4 t. Below SNAP_SCREEN t the ODE does not
+#: decide the kind: the grid model runs (:func:`simulate_rigid_estimated` returns None).
+SNAP_GAP = 1e-9
+SNAP_SCREEN = 1e-6
 #: Tolerance of the first-order sensitivity ODE: the terms are estimates used with SAFETY = 2,
 #: so 1e-7 of them is plenty (was 1e-9: 2.5x the cost for digits no decision uses).
 _SENSITIVITY_RTOL = 1e-7
@@ -478,17 +486,36 @@ def scalar_shortcut_applies(scenario) -> bool:
     return not (bare_attraction and scenario.numerics.on_contact != "stop")
 
 
+def _snap_undecided(model: _Model, contact) -> bool:
+    """True where the grid model might call this contact a "snap" (:data:`SNAP_SCREEN`)."""
+    if contact is None or model.surface is None or model.contact_kind != "closed" \
+            or model.contact_gap >= SNAP_GAP:
+        return False
+    _, pi = model.surface.energy_scalar(SNAP_GAP)
+    if pi >= 0.0:
+        return False
+    if math.isinf(model.k):
+        rate = abs(model.v_eff(contact.time))
+    else:
+        rate = abs(model.film_force(contact.time, SNAP_GAP)
+                   / (model.drag * float(model.g(SNAP_GAP))))
+    return rate > 0 and SNAP_GAP / rate < SNAP_SCREEN * contact.time
+
+
 def simulate_rigid_estimated(scenario, *, track_shape: bool = False):
     """:func:`simulate_rigid_scalar` with its error estimate: the run at :data:`ODE_RTOL` and
     a companion at :data:`COMPANION_ODE_RTOL`, whose difference (dominated by the companion's
     error, so an upper estimate of the run's) is the estimate of the gap, the force and the
     contact time; floored by ``2 rtol (h + h_s)``. There is no space error: the film law and
     the surface force are exact in r. Under prescribed motion ``D`` is the motor's and only
-    rounding remains."""
+    rounding remains. None where an attraction closes the film too fast for the ODE to say
+    whether the grid model's kind is "closed" or "snap" (:data:`SNAP_SCREEN`)."""
     from .result import ErrorEstimate
 
     nm = scenario.numerics
     res = simulate_rigid_scalar(scenario, track_shape=track_shape, rtol=ODE_RTOL)
+    if _snap_undecided(_Model(scenario), res.contact):
+        return None
     hs = scenario.fluid.shifted_plane
     floor = 2.0 * ODE_RTOL * (float(res.central_gap.max()) + hs) if res.time.size else 0.0
     gap, force, t_contact = floor, 2.0 * ODE_RTOL, None

@@ -84,7 +84,9 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     if shortcuts is None:
         shortcuts = nm.radial_nodes is None
     if solver is None and rigid and shortcuts and _scalar_applies(scenario):
-        return _rigid(scenario, track_shape, keep_gaps)
+        res = _rigid(scenario, track_shape, keep_gaps)
+        if res is not None:  # None: a snap the ODE cannot classify, the grid model runs
+            return res
     wall0 = _time.perf_counter()
     if solver is not None:
         res = run_protocol(scenario, solver, wall0=wall0, setup_time=0.0, progress=progress,
@@ -207,6 +209,8 @@ def _effectively_rigid(scenario, plan, track_shape: bool, keep_gaps: bool) -> Re
     if elastic > nm.accuracy:
         return None
     res = _rigid(scenario, track_shape, keep_gaps)
+    if res is None:
+        return None
     k = scenario.apparatus.spring_constant
     if k is not None and math.isinf(k):
         # prescribed motion: the rigid film carries its pressure from t = 0 on, the coating
@@ -283,7 +287,7 @@ def _scalar_applies(scenario) -> bool:
     return scalar_shortcut_applies(scenario)
 
 
-def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result:
+def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result | None:
     """The exact scalar ODE of a rigid sphere (surface forces included), with its estimate
     (:func:`~drainage_model.solver.rigid_shortcut.simulate_rigid_estimated`). ``keep_gaps``:
     the gaps D + r^2/2R at the output times on the profiles' grid."""
@@ -291,7 +295,7 @@ def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result:
     from .rigid_shortcut import simulate_rigid_estimated
 
     res = simulate_rigid_estimated(scenario, track_shape=track_shape)
-    if keep_gaps:
+    if res is not None and keep_gaps:
         r = default_grid(scenario).r
         res.extra.update(gap_times=res.time.copy(), gap_r=r.copy(),
                          gaps=res.central_gap[:, None] + r[None, :] ** 2

@@ -199,3 +199,22 @@ def test_continuing_through_a_bare_attraction_keeps_the_grid_model():
     assert scalar_shortcut_applies(_approach(LAWS["vdw_9_3"], on_contact="continue"))
     soft = dc.replace(_approach(LAWS["vdw"]), coating=Coating())
     assert not scalar_shortcut_applies(soft)
+
+
+def test_a_snap_the_ode_cannot_classify_runs_the_grid_model():
+    """A rigid sphere on the spring in a 1e-5 Pa s fluid, jumping in under a bare vdW law
+    (the instability D_J = (AR/3k)^(1/3) = 24.9 nm): the film closes at D/|Ddot| ~ 7e-10 t at
+    1 nm, where the grid's steps collapse and it reports a "snap"; the ODE leaves the kind to
+    the grid model (SNAP_SCREEN), so the kinds agree."""
+    from drainage_model.solver.rigid_shortcut import simulate_rigid_estimated
+
+    sc = Scenario(geometry=Geometry(sphere_radius=R), coating=Coating(model="rigid"),
+                  fluid=Fluid(viscosity=1e-5, shifted_plane=35e-9),
+                  apparatus=Apparatus(spring_constant=K, initial_gap=60e-9),
+                  surface_forces=LAWS["vdw"],
+                  protocol=Protocol(drive_velocity=1e-11, end_time=2500, output_interval=10.0),
+                  numerics=Numerics(accuracy=0.05e-9))
+    assert simulate_rigid_estimated(sc) is None
+    res = simulate(sc)
+    assert res.error_estimate.method == "richardson"
+    assert res.contact is not None and res.contact.kind == "snap"
