@@ -56,21 +56,26 @@ class ScalarSolution:
 
 
 def _step(f, t: float, y: float, h: float, k1: float):
-    """One Dormand-Prince step: ``(y_new, k7, error)``; non-finite values propagate."""
+    """One Dormand-Prince step: ``(y_new, k7, error)``; NaN where a stage leaves the domain of
+    ``f`` (a non-finite value, an overflow, a division by zero)."""
     k = [k1]
-    for i in range(1, 6):
-        yi = y + h * sum(a * kj for a, kj in zip(_A[i], k, strict=False))
-        k.append(f(t + _C[i] * h, yi))
-    y_new = y + h * sum(b * kj for b, kj in zip(_B, k, strict=True))
-    k7 = f(t + h, y_new)
-    err = h * (sum(e * kj for e, kj in zip(_E, k, strict=True)) + _E7 * k7)
-    return y_new, k7, err
+    try:
+        with np.errstate(all="ignore"):
+            for i in range(1, 6):
+                yi = y + h * sum(a * kj for a, kj in zip(_A[i], k, strict=False))
+                k.append(f(t + _C[i] * h, yi))
+            y_new = y + h * sum(b * kj for b, kj in zip(_B, k, strict=True))
+            k7 = f(t + h, y_new)
+            err = h * (sum(e * kj for e, kj in zip(_E, k, strict=True)) + _E7 * k7)
+    except (OverflowError, ZeroDivisionError, ValueError):
+        return math.nan, math.nan, math.nan
+    return float(y_new), float(k7), float(err)
 
 
 def integrate_scalar(f: Callable[[float, float], float], t0: float, t1: float, y0: float,
                      t_eval: np.ndarray, *, rtol: float, atol: float,
                      level: float | None = None, terminal: bool = True,
-                     max_steps: int = 20000) -> ScalarSolution:
+                     max_steps: int = 5000) -> ScalarSolution:
     """Integrate ``y' = f(t, y)`` from ``(t0, y0)`` to ``t1``; values at the sorted ``t_eval``
     in ``[t0, t1]``; the first down-crossing of ``level`` (None: no event) ends the run if
     ``terminal``. Raises :class:`StepLimitReached` after ``max_steps`` steps."""
