@@ -34,14 +34,15 @@ from __future__ import annotations
 
 import math
 import shutil
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Component", "JacobiMaster", "MasterError", "communication_points"]
+__all__ = ["Component", "CouplingMaster", "JacobiMaster", "MasterError",
+           "communication_points"]
 
 
 class MasterError(RuntimeError):
@@ -58,10 +59,12 @@ class MasterError(RuntimeError):
 @dataclass
 class Component:
     """One FMU instance: ``name`` (instance name used in connections), ``fmu`` (path of the
-    ``.fmu``) and start values of its parameters (``{"numerics.radial_nodes": 80, ...}``)."""
+    ``.fmu``, or a callable ``factory(name)`` returning an in-process unit with the methods of
+    :class:`_Instance`, e.g. a model written in Python) and start values of its parameters
+    (``{"numerics.radial_nodes": 80, ...}``)."""
 
     name: str
-    fmu: str | Path
+    fmu: str | Path | Callable[[str], Any]
     parameters: Mapping[str, Any] = field(default_factory=dict)
 
 
@@ -168,6 +171,32 @@ class _Instance:
             else:
                 self.fmu.setString(vrs, [str(v) for v in vals])
 
+    # -- the unit protocol the masters use (an in-process unit offers the same) ------------
+
+    def setup(self, start_time: float) -> None:
+        """fmi2SetupExperiment(start_time) and fmi2EnterInitializationMode."""
+        self.fmu.setupExperiment(None, start_time, None)
+        self.fmu.enterInitializationMode()
+
+    def exit_initialization(self) -> None:
+        self.fmu.exitInitializationMode()
+
+    def do_step(self, t: float, h: float) -> None:
+        self.fmu.doStep(t, h)
+
+    def get_state(self) -> Any:
+        return self.fmu.getFMUState()
+
+    def set_state(self, state: Any) -> None:
+        self.fmu.setFMUState(state)
+
+    def free_state(self, state: Any) -> None:
+        self.fmu.freeFMUState(state)
+
+    def kind(self, name: str) -> str:
+        """FMI type of variable ``name`` ("Real", "Integer", "Boolean", ...)."""
+        return self.var(name).type
+
     def close(self) -> None:
         try:
             if self.instantiated:
@@ -181,8 +210,9 @@ class _Instance:
             shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
-class JacobiMaster:
-    """Fixed-step Jacobi master (see module docstring for the exact protocol).
+class CouplingMaster:
+    """What every master here shares: instances, initialisation (inputs settled from the
+    start outputs), the exchange along the connections and the recording of rows.
 
     ``connections``: ``("motor.drive_velocity", "drainage.drive_velocity")`` pairs, source
     ``instance.output`` -> destination ``instance.input`` (the first dot splits the instance
@@ -195,7 +225,7 @@ class JacobiMaster:
                  connections: Iterable[tuple[str, str]], *, debug_logging: bool = True):
         self.components = list(components)
         self.debug_logging = debug_logging
-        self._instances: dict[str, _Instance] = {}
+        self._instances: dict[str, Any] = {}
         self.connections: list[tuple[str, str, str, str]] = []
         for src, dst in connections:
             s_inst, s_var = src.split(".", 1)
@@ -216,7 +246,7 @@ class JacobiMaster:
             inst.close()
         self._instances.clear()
 
-    def instance(self, name: str) -> _Instance:
+    def instance(self, name: str) -> Any:
         return self._instances[name]
 
     def _call(self, inst: _Instance, what: str, func, *args):
@@ -234,19 +264,19 @@ class JacobiMaster:
         for comp in self.components:
             if comp.name in self._instances:
                 raise ValueError(f"duplicate component name {comp.name!r}")
-            self._instances[comp.name] = _Instance(comp, self.debug_logging)
+            self._instances[comp.name] = (comp.fmu(comp.name) if callable(comp.fmu)
+                                          else _Instance(comp, self.debug_logging))
         for comp in self.components:
             inst = self._instances[comp.name]
-            self._call(inst, "fmi2SetupExperiment", inst.fmu.setupExperiment, None,
-                       self.time, None)
-            self._call(inst, "fmi2EnterInitializationMode", inst.fmu.enterInitializationMode)
+            self._call(inst, "fmi2SetupExperiment/EnterInitializationMode", inst.setup,
+                       self.time)
             if comp.parameters:
                 self._call(inst, "setting parameters", inst.set, dict(comp.parameters))
         for _ in range(len(self.components)):
             self._exchange(initial=True)
         for comp in self.components:
             inst = self._instances[comp.name]
-            self._call(inst, "fmi2ExitInitializationMode", inst.fmu.exitInitializationMode)
+            self._call(inst, "fmi2ExitInitializationMode", inst.exit_initialization)
             if inst.error_logged:
                 # pythonfmu cannot return an error status here; the FMU logs the error and
                 # refuses every doStep: report it now rather than one call later
@@ -281,6 +311,16 @@ class JacobiMaster:
                 row[i] = v
         return row
 
+    def _record_names(self, record: Sequence[str] | None) -> list[str]:
+        if record is None:
+            record = [f"{c.name}.{o}" for c in self.components
+                      for o in self._instances[c.name].outputs]
+        return list(record)
+
+
+class JacobiMaster(CouplingMaster):
+    """Fixed-step Jacobi master (see module docstring for the exact protocol)."""
+
     def run(self, stop_time: float, step_size: float, record: Sequence[str] | None = None,
             start_time: float = 0.0) -> dict[str, np.ndarray]:
         """Initialise (if needed) and run to ``stop_time`` with the fixed communication step
@@ -289,9 +329,7 @@ class JacobiMaster:
         if not self._instances:
             self.initialize(start_time)
         times = communication_points(self.time, float(stop_time), float(step_size))
-        if record is None:
-            record = [f"{c.name}.{o}" for c in self.components
-                      for o in self._instances[c.name].outputs]
+        record = self._record_names(record)
         names = [tuple(r.split(".", 1)) for r in record]
         rows = [self._record(names)]
         for k in range(times.size - 1):
@@ -300,7 +338,7 @@ class JacobiMaster:
             h = float(times[k + 1] - times[k])
             for comp in self.components:
                 inst = self._instances[comp.name]
-                self._call(inst, "fmi2DoStep", inst.fmu.doStep, self.time, h)
+                self._call(inst, "fmi2DoStep", inst.do_step, self.time, h)
             self.time = float(times[k + 1])
             rows.append(self._record(names))
         result = {"time": times}

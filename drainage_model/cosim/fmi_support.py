@@ -8,18 +8,19 @@ whichever FMU came first.
 
 What this module provides
 -------------------------
-* :class:`RealVariable` / :class:`IntegerVariable`: pythonfmu variables with ``unit``, ``min``,
-  ``max`` (pythonfmu 0.7.0's ``Real`` has none of them).
-* :class:`GuardedSlave`: an abstract :class:`pythonfmu.Fmi2Slave` that
+* :class:`GuardedSlave`: an abstract :class:`pythonfmu.Fmi2Slave` that guards every FMI
+  callback and lets an exception reach pythonfmu's C++ layer only on purpose, to report
+  ``fmi2Fatal`` (see below). Its other jobs live beside it:
 
-  - registers parameters (``causality=parameter``, ``variability=fixed``), inputs and outputs
-    with legal causality/variability/initial combinations,
-  - writes a Reference-FMUs style model description (``UnitDefinitions``, ``Outputs`` with
-    ``dependencies``, ``InitialUnknowns``),
-  - lets an exception reach pythonfmu's C++ layer only on purpose, to report ``fmi2Fatal``
-    (see below),
-  - saves and restores its state as plain arrays, serialised as an in-memory ``.npz`` with a
-    format tag, a version and a shape/dtype check on load (never pickle).
+  - :mod:`drainage_model.cosim.fmu_interface`: parameters (``causality=parameter``,
+    ``variability=fixed``), inputs and outputs with legal causality/variability/initial
+    combinations, variables with ``unit``/``min``/``max``, and a Reference-FMUs style model
+    description (``UnitDefinitions``, ``Outputs`` with ``dependencies``, ``InitialUnknowns``);
+  - :mod:`drainage_model.cosim.fmu_state`: the FMU state as plain arrays, serialised as an
+    in-memory ``.npz`` with a format tag, a version and a shape/dtype check on load (never
+    pickle).
+* the exit guard of pythonfmu's native library and the SoftContactDrainage parameter table
+  (:func:`drainage_parameters`, :func:`drainage_scenario`).
 
 Error contract (measured with pythonfmu 0.7.0 and fmpy 0.3)
 -----------------------------------------------------------
@@ -70,7 +71,6 @@ from __future__ import annotations
 import atexit
 import ctypes
 import glob
-import io
 import math
 import os
 import sys
@@ -80,20 +80,12 @@ import urllib.parse
 from abc import abstractmethod
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
-from xml.etree.ElementTree import Element, SubElement
 
-import numpy as np
-from pythonfmu import (
-    Boolean,
-    Fmi2Causality,
-    Fmi2Initial,
-    Fmi2Slave,
-    Fmi2Variability,
-    Integer,
-    Real,
-    String,
-)
+from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
+
+from .fmu_interface import UNIT_DEFINITIONS, IntegerVariable, RealVariable, SlaveInterfaceMixin
+from .fmu_state import STATE_FORMAT, SlaveStateMixin, decode_state, encode_state
 
 __all__ = [
     "NEVER",
@@ -112,135 +104,6 @@ __all__ = [
 #: survives every master and SSP parameter file; an XML ``INF`` does not.
 NEVER = 1e300
 
-#: Format tag written into every serialised FMU state.
-STATE_FORMAT = "drainage-model/fmu-state"
-
-#: SI units used by the FMUs, as FMI 2.0 ``BaseUnit`` exponents.
-UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
-    "1": {},
-    "s": {"s": 1},
-    "m": {"m": 1},
-    "m/s": {"m": 1, "s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N/m": {"kg": 1, "s": -2},
-    "Pa": {"kg": 1, "m": -1, "s": -2},
-    "Pa.s": {"kg": 1, "m": -1, "s": -1},
-    "kg": {"kg": 1},
-    "J": {"kg": 1, "m": 2, "s": -2},
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
-    "K": {"K": 1},
-    "mol/m3": {"mol": 1, "m": -3},
-}
-
-_CHILD_ORDER = ("declaredType", "quantity", "unit", "min", "max", "nominal", "start")
-
-
-def _fmt_real(value: float) -> str:
-    # FMI wants at least 16 significant digits for a double; repr() is the shortest exact form.
-    return repr(float(value))
-
-
-class RealVariable(Real):
-    """pythonfmu ``Real`` with the ``unit``, ``min``, ``max`` attributes of FMI 2.0."""
-
-    def __init__(self, name: str, *, unit: str, min: float | None = None,
-                 max: float | None = None, **kwargs: Any):
-        if unit not in UNIT_DEFINITIONS:
-            raise ValueError(f"unit {unit!r} of {name!r} is not in UNIT_DEFINITIONS")
-        super().__init__(name, **kwargs)
-        self.unit = unit
-        self.min = min
-        self.max = max
-
-    def to_xml(self) -> Element:
-        node = super().to_xml()
-        child = node.find("Real")
-        attrib = dict(child.attrib)
-        attrib["unit"] = self.unit
-        if self.min is not None:
-            attrib["min"] = _fmt_real(self.min)
-        if self.max is not None:
-            attrib["max"] = _fmt_real(self.max)
-        if self.start is not None:
-            attrib["start"] = _fmt_real(self.start)
-        child.attrib = {k: attrib[k] for k in _CHILD_ORDER if k in attrib}
-        return node
-
-
-class IntegerVariable(Integer):
-    """pythonfmu ``Integer`` with ``min`` and ``max``."""
-
-    def __init__(self, name: str, *, min: int | None = None, max: int | None = None,
-                 **kwargs: Any):
-        super().__init__(name, **kwargs)
-        self.min = min
-        self.max = max
-
-    def to_xml(self) -> Element:
-        node = super().to_xml()
-        child = node.find("Integer")
-        attrib = dict(child.attrib)
-        if self.min is not None:
-            attrib["min"] = str(int(self.min))
-        if self.max is not None:
-            attrib["max"] = str(int(self.max))
-        child.attrib = {k: attrib[k] for k in _CHILD_ORDER if k in attrib}
-        return node
-
-
-# ----------------------------------------------------------------------------------------
-# State serialisation: in-memory .npz, no pickle
-# ----------------------------------------------------------------------------------------
-
-def _check_array(key: str, value: Any) -> np.ndarray:
-    array = np.asarray(value)
-    if array.dtype.hasobject or array.dtype.kind not in "biufcU":
-        raise TypeError(f"state entry {key!r} has unsupported dtype {array.dtype}")
-    return array
-
-
-def encode_state(model: str, version: int, arrays: Mapping[str, np.ndarray]) -> bytes:
-    """Serialise a flat ``{name: array}`` state to ``.npz`` bytes with a format header.
-
-    Only numeric, boolean and unicode arrays are accepted; nothing is pickled.
-    """
-    payload = {"__format__": np.array(STATE_FORMAT), "__model__": np.array(model),
-               "__version__": np.array(int(version), dtype=np.int64)}
-    for key, value in arrays.items():
-        if key.startswith("__"):
-            raise KeyError(f"state key {key!r} is reserved")
-        payload[key] = _check_array(key, value)
-    buffer = io.BytesIO()
-    np.savez(buffer, allow_pickle=False, **payload)
-    return buffer.getvalue()
-
-
-def decode_state(data: bytes, model: str, version: int) -> dict[str, np.ndarray]:
-    """Inverse of :func:`encode_state`; raises ``ValueError`` on anything unexpected."""
-    try:
-        with np.load(io.BytesIO(bytes(data)), allow_pickle=False) as npz:
-            arrays = {key: npz[key] for key in npz.files}
-    except Exception as exc:  # zip/npy format errors, pickled members, ...
-        raise ValueError(f"not a serialised {model} state ({type(exc).__name__}: {exc})") from None
-    header = {key: arrays.pop(key, None) for key in ("__format__", "__model__", "__version__")}
-    if header["__format__"] is None or str(header["__format__"]) != STATE_FORMAT:
-        raise ValueError(f"not a serialised {model} state (format tag missing or wrong)")
-    if str(header["__model__"]) != model:
-        raise ValueError(f"state belongs to model {str(header['__model__'])!r}, not {model!r}")
-    if header["__version__"] is None or int(header["__version__"]) != version:
-        raise ValueError(f"state format version {header['__version__']} is not {version}")
-    for key, value in arrays.items():
-        _check_array(key, value)
-    return arrays
-
-
-class _InvalidState(dict):
-    """Returned by ``_fmu_state_from_bytes`` for a blob that was refused (pythonfmu calls it on
-    the class, so it cannot log); ``_set_fmu_state`` logs the reason and refuses it."""
-
-    def __init__(self, reason: str):
-        super().__init__()
-        self.reason = reason
 
 
 # ----------------------------------------------------------------------------------------
@@ -380,14 +243,39 @@ def guard_pythonfmu_exit(resources: str | None, model_identifier: str) -> bool:
         return False
 
 
+def forget_slave_script(cls: type, resources: str | None) -> bool:
+    """Drop the FMU's slave script module (``cls``'s module) from ``sys.modules`` once the
+    instance exists, so that the next instantiation of this model imports the script anew.
+
+    pythonfmu imports the script by module name (``PyImport_ImportModule``) from the FMU's
+    ``resources/``, and fmpy deletes an FMU's extracted folder after ``simulate_fmu``. A cached
+    script would keep a ``drainage_model`` copy whose folder is gone (or one that another FMU
+    replaced), so a later instance fails on its first lazy import ("No module named
+    drainage_model.scenario.toml_io"). Imported anew, the script drops such stale packages
+    itself (the block at its top) and imports the copy of its own folder. Only a script that
+    lives in ``resources`` is dropped (never a module the host imported); returns whether it
+    was. Never raises.
+    """
+    try:
+        module = sys.modules.get(cls.__module__)
+        if module is None or not resources or "." in cls.__module__:
+            return False
+        folder = os.path.dirname(os.path.realpath(getattr(module, "__file__", "") or ""))
+        if folder != os.path.realpath(_resources_path(str(resources))):
+            return False
+        del sys.modules[cls.__module__]
+        return True
+    except Exception:
+        return False
+
+
 # ----------------------------------------------------------------------------------------
 # The guarded slave
 # ----------------------------------------------------------------------------------------
 
-_TYPE_NAMES = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
-class GuardedSlave(Fmi2Slave):
+class GuardedSlave(SlaveStateMixin, SlaveInterfaceMixin, Fmi2Slave):
     """Abstract base of the drainage-model FMUs.
 
     Subclasses declare their interface in ``__init__`` with :meth:`add_parameter`,
@@ -402,13 +290,11 @@ class GuardedSlave(Fmi2Slave):
     the start time from ``fmi2SetupExperiment``.
     """
 
-    #: State format version; bump when the saved arrays change meaning.
-    state_version = 1
-
     def __init__(self, **kwargs: Any):
         super().__init__(**kwargs)
         # every process that instantiates a pythonfmu 0.7.0 FMU may otherwise abort at exit
         guard_pythonfmu_exit(self.resources, type(self).__name__)
+        forget_slave_script(type(self), self.resources)
         self.start_time = 0.0
         self.time = 0.0
         self.initialized = False
@@ -420,110 +306,6 @@ class GuardedSlave(Fmi2Slave):
         self._kinds: dict[str, str] = {}
         self._outputs: list[str] = []
         self._dependencies: dict[str, tuple[str, ...]] = {}
-
-    # -- interface declaration ----------------------------------------------------------------
-
-    def add_parameter(self, name: str, kind: str, start: Any, description: str, *,
-                      unit: str | None = None, min: float | None = None,
-                      max: float | None = None) -> None:
-        """A ``fixed`` parameter: settable until ``fmi2ExitInitializationMode``."""
-        self._params[name] = _TYPE_NAMES[kind](start)
-        self._kinds[name] = kind
-        self._register(name, kind, description, unit, min, max,
-                       causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                       initial=Fmi2Initial.exact,
-                       getter=lambda: self._params[name],
-                       setter=lambda value: self._set_parameter(name, value))
-
-    def add_input(self, name: str, kind: str, start: Any, description: str, *,
-                  unit: str | None = None) -> None:
-        """A continuous (Real) or discrete (Boolean/Integer) input; NaN/inf are refused."""
-        self._inputs[name] = _TYPE_NAMES[kind](start)
-        self._kinds[name] = kind
-        variability = Fmi2Variability.continuous if kind == "Real" else Fmi2Variability.discrete
-        self._register(name, kind, description, unit, None, None,
-                       causality=Fmi2Causality.input, variability=variability,
-                       initial=None,
-                       getter=lambda: self._inputs[name],
-                       setter=lambda value: self._set_input(name, value))
-
-    def add_output(self, name: str, kind: str, getter: Callable[[], Any], description: str, *,
-                   unit: str | None = None, depends_on: Iterable[str] = ()) -> None:
-        """An output computed by ``getter``; ``depends_on`` lists the inputs it depends on
-        directly (within the same communication point), written as ``dependencies``."""
-        depends_on = tuple(depends_on)
-        for dep in depends_on:
-            if dep not in self._inputs:
-                raise KeyError(f"output {name!r} depends on {dep!r}, which is not an input")
-        self._kinds[name] = kind
-        self._outputs.append(name)
-        self._dependencies[name] = depends_on
-        variability = Fmi2Variability.continuous if kind == "Real" else Fmi2Variability.discrete
-
-        def refuse(value: Any) -> None:
-            raise PermissionError(f"{name!r} is an output and cannot be set")
-
-        if kind == "Real":
-            def read() -> Any:
-                return math.nan if self.failure is not None else getter()
-        else:
-            read = getter
-        self._register(name, kind, description, unit, None, None,
-                       causality=Fmi2Causality.output, variability=variability,
-                       initial=Fmi2Initial.calculated, getter=read, setter=refuse)
-
-    def _register(self, name, kind, description, unit, min, max, **attrs) -> None:
-        if kind == "Real":
-            var = RealVariable(name, unit=unit or "1", min=min, max=max,
-                               description=description, **attrs)
-        elif kind == "Integer":
-            var = IntegerVariable(name, min=min, max=max, description=description, **attrs)
-        elif kind == "Boolean":
-            var = Boolean(name, description=description, **attrs)
-        elif kind == "String":
-            var = String(name, description=description, **attrs)
-        else:
-            raise ValueError(f"unknown kind {kind!r}")
-        self.register_variable(var, nested=False)
-
-    # -- setters with guards --------------------------------------------------------------------
-
-    def _coerce(self, name: str, value: Any) -> Any:
-        kind = self._kinds[name]
-        if kind == "Real":
-            value = float(value)
-        elif kind == "Integer":
-            value = int(value)
-        elif kind == "Boolean":
-            value = bool(value)
-        else:
-            value = str(value)
-        return value
-
-    def _set_parameter(self, name: str, value: Any) -> None:
-        value = self._coerce(name, value)
-        if self.initialized:
-            current = self._params[name]
-            same = value == current or (
-                isinstance(value, float) and math.isnan(value) and math.isnan(current))
-            if not same:
-                raise PermissionError(
-                    f"parameter {name!r} has variability 'fixed' and cannot change after "
-                    f"initialisation (is {current!r}, got {value!r})")
-            return
-        self._params[name] = value
-
-    def _set_input(self, name: str, value: Any) -> None:
-        value = self._coerce(name, value)
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ValueError(f"input {name!r} = {value!r} is not finite")
-        self._inputs[name] = value
-
-    def param(self, name: str) -> Any:
-        return self._params[name]
-
-    def input(self, name: str) -> Any:
-        return self._inputs[name]
 
     # -- error handling -----------------------------------------------------------------------
 
@@ -688,127 +470,6 @@ class GuardedSlave(Fmi2Slave):
     def set_string(self, vrs, values):
         return self._setter(super().set_string, vrs, values)
 
-    # -- FMU state --------------------------------------------------------------------------
-
-    def _capture_state(self) -> dict[str, np.ndarray]:
-        state: dict[str, np.ndarray] = {
-            "time": np.array(self.time, dtype=np.float64),
-            "start_time": np.array(self.start_time, dtype=np.float64),
-        }
-        for name, value in self._params.items():
-            state["param/" + name] = np.array(value)
-        for name, value in self._inputs.items():
-            state["input/" + name] = np.array(value)
-        for key, value in self._extra_state().items():
-            state["x/" + key] = np.array(value, copy=True)
-        return state
-
-    def _get_fmu_state(self) -> dict[str, np.ndarray]:
-        if self.failure is not None or not self.initialized:
-            why = ("the instance is in the error state" if self.failure is not None
-                   else "the instance is not initialised (call fmi2ExitInitializationMode)")
-            message = f"fmi2GetFMUstate refused: {why}"
-            self.refuse(message)
-            return _InvalidState(message)  # setting it later is refused
-        try:
-            return self._capture_state()
-        except Exception as exc:
-            message = f"fmi2GetFMUstate failed: {type(exc).__name__}: {exc}"
-            self.fail(message, traceback.format_exc())
-            return _InvalidState(message)
-
-    def _set_fmu_state(self, state: Any) -> bool:
-        try:
-            if isinstance(state, _InvalidState):
-                raise ValueError(f"refused state: {state.reason}")
-            if not isinstance(state, dict):
-                raise TypeError(f"state is a {type(state).__name__}, not a dict")
-            if not self.initialized:
-                raise RuntimeError("fmi2SetFMUstate needs an initialised instance "
-                                   "(call fmi2ExitInitializationMode first)")
-            reference = self._capture_state()
-            missing = sorted(set(reference) - set(state))
-            unknown = sorted(set(state) - set(reference))
-            if missing or unknown:
-                raise ValueError(f"state keys do not match this model (missing {missing}, "
-                                 f"unknown {unknown})")
-            for key, ref in reference.items():
-                got = np.asarray(state[key])
-                shape_ok = (self._state_shape_ok(key[2:], got, ref) if key[:2] == "x/"
-                            else got.shape == ref.shape)
-                if got.dtype.kind != ref.dtype.kind or not shape_ok:
-                    raise ValueError(f"state entry {key!r} has shape {got.shape} and dtype "
-                                     f"{got.dtype}, expected {ref.shape} and {ref.dtype}")
-            for name, value in self._params.items():
-                saved = state["param/" + name].item()
-                if saved != value and not (isinstance(value, float) and math.isnan(value)
-                                           and math.isnan(saved)):
-                    raise ValueError(f"state was saved with {name} = {saved!r}, this instance "
-                                     f"has {value!r}")
-            self._restore_extra_state(
-                {key[2:]: np.array(state[key], copy=True) for key in state if key[:2] == "x/"})
-            for name in self._inputs:
-                self._inputs[name] = self._coerce(name, state["input/" + name].item())
-            self.time = float(state["time"])
-            self.start_time = float(state["start_time"])
-            if self.failure is not None and self._failure_recoverable:
-                self.log(f"state restored at t = {self.time!r} s; cleared the error state "
-                         f"after: {self.failure}", Fmi2Status.warning)
-                self.failure = None
-            return True
-        except Exception as exc:
-            self.fail(f"fmi2SetFMUstate failed: {type(exc).__name__}: {exc}")
-            return False
-
-    # pythonfmu calls these two on the class, not on an instance.
-    @classmethod
-    def _fmu_state_to_bytes(cls, state: Any) -> bytes:
-        if isinstance(state, _InvalidState):
-            return b""
-        try:
-            return encode_state(cls.__name__, cls.state_version, state)
-        except Exception:
-            return b""  # decodes to a refused state; never raise into pythonfmu
-
-    @classmethod
-    def _fmu_state_from_bytes(cls, data: bytes) -> dict:
-        try:
-            return decode_state(data, cls.__name__, cls.state_version)
-        except Exception as exc:
-            return _InvalidState(str(exc))
-
-    # -- model description ----------------------------------------------------------------------
-
-    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (upstream)
-        root = super().to_xml(model_options)
-        # UnitDefinitions come right after ModelExchange/CoSimulation (FMI 2.0 schema order)
-        units = Element("UnitDefinitions")
-        used = {v.unit for v in self.vars.values() if isinstance(v, RealVariable)}
-        for unit, exponents in UNIT_DEFINITIONS.items():
-            if unit in used:
-                node = SubElement(units, "Unit", {"name": unit})
-                SubElement(node, "BaseUnit", {k: str(e) for k, e in exponents.items()})
-        cosim = root.find("CoSimulation")
-        root.insert(list(root).index(cosim) + 1, units)
-
-        index = {v.name: i + 1 for i, v in enumerate(self.vars.values())}
-        parameters = [str(index[name]) for name in self._params]
-        structure = root.find("ModelStructure")
-        for child in list(structure):
-            structure.remove(child)
-        if self._outputs:
-            outputs = SubElement(structure, "Outputs")
-            initial = SubElement(structure, "InitialUnknowns")
-            for name in self._outputs:
-                deps = [str(index[d]) for d in self._dependencies[name]]
-                SubElement(outputs, "Unknown", {"index": str(index[name]),
-                                                "dependencies": " ".join(deps)})
-                # at initialisation an output depends on the parameters and its direct inputs
-                init_deps = sorted(set(parameters) | set(deps), key=int)
-                SubElement(initial, "Unknown", {"index": str(index[name]),
-                                                "dependencies": " ".join(init_deps)})
-        return root
-
     # -- to implement -----------------------------------------------------------------------
 
     def _initialize(self) -> None:
@@ -817,19 +478,6 @@ class GuardedSlave(Fmi2Slave):
     @abstractmethod
     def _step(self, t_end: float) -> None:
         """Advance from ``self.time`` to ``t_end`` with the inputs held (raise on failure)."""
-
-    def _extra_state(self) -> dict[str, np.ndarray]:
-        """Internal state beyond parameters, inputs and time, as arrays (copied by caller)."""
-        return {}
-
-    def _restore_extra_state(self, state: dict[str, np.ndarray]) -> None:
-        """Restore what :meth:`_extra_state` returned (already shape/dtype checked)."""
-
-    def _state_shape_ok(self, key: str, got: np.ndarray, reference: np.ndarray) -> bool:
-        """Shape check of an :meth:`_extra_state` entry (key as returned there) against this
-        instance's own; override for entries whose shape legitimately varies (the dtype kind is
-        checked separately)."""
-        return got.shape == reference.shape
 
 
 # ----------------------------------------------------------------------------------------

@@ -719,3 +719,34 @@ def test_accuracy_driven_fmu_equals_the_direct_solver_and_rolls_back(slave):
     assert gaps == [float(g) for g in ref["central_gap"][1:]]  # bit for bit
     assert plan.grid.n_nodes < 200 and plan.origin == "accuracy"
     assert not s.errors()
+
+
+_SEQUENCE_SCRIPT = """
+import os, sys
+import fmpy
+
+paths = {os.path.splitext(os.path.basename(p))[0]: p for p in sys.argv[2:]}
+start = {"SoftContactDrainage": {"numerics.radial_nodes": 40}}
+for name in sys.argv[1].split(","):
+    try:
+        rows = fmpy.simulate_fmu(paths[name], stop_time=1.0, output_interval=0.5,
+                                 start_values=start.get(name, {}))
+        print(name, "rows", len(rows), flush=True)
+    except Exception as exc:
+        print(name, "FAILED", type(exc).__name__, exc, flush=True)
+"""
+
+
+@pytest.mark.parametrize("order", [
+    "SoftContactDrainage,DriveMotor,SoftContactDrainage,CantileverSpring,SoftContactDrainage",
+    "SoftContactDrainage,SoftContactDrainage,DriveMotor,DriveMotor,CantileverSpring,DriveMotor",
+])
+def test_any_sequence_of_fmus_in_one_process(fmus, tmp_path, order):
+    """fmpy extracts each FMU anew and deletes the folder after simulate_fmu, and pythonfmu
+    keeps the slave script of a model identifier imported: every instantiation must run the
+    script of its own folder, not a cached one whose drainage_model copy is gone (which failed
+    for a drainage FMU seen before another FMU: "Failed to instantiate model")."""
+    proc = _run_script(tmp_path, _SEQUENCE_SCRIPT, order, *(fmus[n] for n in FMU_NAMES))
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert proc.stdout.splitlines() == [f"{name} rows 3" for name in order.split(",")], (
+        proc.stdout, proc.stderr[-2000:])
