@@ -97,6 +97,9 @@ class _Instance:
         md = read_model_description(self.unzipdir)
         self.variables = {v.name: v for v in md.modelVariables}
         self.outputs = [v.name for v in md.modelVariables if v.causality == "output"]
+        #: output -> the inputs it depends on directly (ModelStructure/Outputs dependencies)
+        self.dependencies = {u.variable.name: tuple(d.name for d in (u.dependencies or ()))
+                             for u in md.outputs}
 
         self.error_logged = False
 
