@@ -32,6 +32,7 @@ from fmu_helpers import (
     max_rel_diff,
 )
 
+from drainage_model.cosim.direct_reference import constant_force_reference
 from drainage_model.cosim.fmi_master import Component, JacobiMaster, communication_points
 from drainage_model.cosim.fmi_support import DRAINAGE_PARAMETER_SECTIONS, NEVER
 from drainage_model.cosim.fmu_build import FMU_NAMES
@@ -200,34 +201,7 @@ def test_coupled_constant_velocity(fmus):
 def _reference_constant_force(grid: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
     """Direct solver: motor stops exactly when F crosses ``STOP_FORCE`` (time by bisection on
     the saved solver state); outputs at the communication points ``grid``."""
-    ref = DirectDrainage(drainage_values(COARSE))
-    solver = ref.solver
-    rows = [ref.outputs()]
-    k = 0
-    while True:
-        state = solver.get_state()
-        solver.advance_to(float(grid[k + 1]))
-        if solver.outputs().hydrodynamic_force >= STOP_FORCE:
-            break
-        rows.append(ref.outputs())
-        k += 1
-    lo, hi = float(grid[k]), float(grid[k + 1])
-    while hi - lo > 1e-9:
-        mid = 0.5 * (lo + hi)
-        solver.set_state(state)
-        solver.advance_to(mid)
-        if solver.outputs().hydrodynamic_force >= STOP_FORCE:
-            hi = mid
-        else:
-            lo = mid
-    t_star = hi
-    solver.set_state(state)
-    solver.advance_to(t_star)
-    solver.set_motor_stop(True)
-    for t in grid[k + 1:]:
-        solver.advance_to(float(t))
-        rows.append(ref.outputs())
-    return t_star, {n: np.array([r[n] for r in rows]) for n in DRAINAGE_OUTPUTS}
+    return constant_force_reference(drainage_values(COARSE), grid, STOP_FORCE, DRAINAGE_OUTPUTS)
 
 
 def test_coupled_constant_force_lag(fmus):
