@@ -50,6 +50,7 @@ from .interface_loop import solve_interface
 __all__ = ["AdaptiveMaster", "Threshold"]
 
 ERROR_ESTIMATES = ("extrapolation", "doubling")
+HOLDS = ("extrapolated", "zero")
 
 
 @dataclass(frozen=True)
@@ -92,7 +93,7 @@ class AdaptiveMaster(CouplingMaster):
     def __init__(self, components: Iterable[Component], connections: Iterable[tuple[str, str]],
                  *, tolerance: float = 1e-4, events: Iterable[Threshold] = (),
                  event_tolerance: float | None = None, min_step: float | None = None,
-                 error_estimate: str = "extrapolation",
+                 error_estimate: str = "extrapolation", hold: str = "extrapolated",
                  controlled: Iterable[str] | None = None, debug_logging: bool = True):
         super().__init__(components, connections, debug_logging=debug_logging)
         if not (tolerance > 0.0 and math.isfinite(tolerance)):
@@ -103,6 +104,9 @@ class AdaptiveMaster(CouplingMaster):
         if error_estimate not in ERROR_ESTIMATES:
             raise ValueError(f"error_estimate = {error_estimate!r} must be one of "
                              f"{', '.join(ERROR_ESTIMATES)}")
+        if hold not in HOLDS:
+            raise ValueError(f"hold = {hold!r} must be one of {', '.join(HOLDS)}")
+        self.hold = hold
         self.tolerance = float(tolerance)
         self.thresholds = list(events)
         self.event_tolerance = event_tolerance
@@ -112,6 +116,8 @@ class AdaptiveMaster(CouplingMaster):
         self.events: list[float] = []
         self.stats: dict[str, Any] = {}
         self._scale: dict[tuple[str, str], float] = {}
+        #: (t, u) at the start of the last accepted step (slopes of the extrapolated hold)
+        self._history: tuple[float, dict] | None = None
 
     # -- interface ----------------------------------------------------------------------------
 
@@ -240,10 +246,21 @@ class AdaptiveMaster(CouplingMaster):
 
     # -- one internal step ----------------------------------------------------------------------
 
-    def _error(self, u0, u1) -> float:
+    def _slopes(self, t: float, u0) -> dict[tuple[str, str], float]:
+        """Slopes of the controlled inputs from the last accepted step (0 without one)."""
+        if self.hold == "zero" or self._history is None or self.error_estimate == "doubling":
+            return dict.fromkeys(self._controlled, 0.0)
+        t_prev, u_prev = self._history
+        dt = t - t_prev
+        return {k: (float(u0[k]) - float(u_prev[k])) / dt if dt > 0.0 else 0.0
+                for k in self._controlled}
+
+    def _error(self, u0, u1, slopes, s: float) -> float:
+        """Largest scaled difference between the inputs at the end of the step and their
+        extrapolation ``u0 + s u0'`` (zero hold: ``u0``)."""
         worst = 0.0
         for key in self._controlled:
-            a, b = float(u0[key]), float(u1[key])
+            a, b = float(u0[key]) + s * slopes[key], float(u1[key])
             ref = max(self._scale[key], abs(a), abs(b))
             if a != b and ref > 0.0:
                 worst = max(worst, abs(b - a) / (self.tolerance * ref))
@@ -271,7 +288,12 @@ class AdaptiveMaster(CouplingMaster):
         t = self.time
         saved = self._save()
         try:
-            u0 = {k: v for k, v in self._u.items()}
+            u0 = dict(self._u)
+            slopes = self._slopes(t, u0)
+            if any(slopes.values()):
+                # the held value is the extrapolated mean over the step, u0 + (s/2) u0':
+                # exact for a linear signal, so the coupling is second order
+                self._write({k: float(u0[k]) + 0.5 * s * slopes[k] for k in self._controlled})
             g0 = [th.indicator(self._signal(th)) for th in self.thresholds]
             self._signal_start = [self._signal(th) for th in self.thresholds]
             if self.error_estimate == "doubling":
@@ -291,17 +313,22 @@ class AdaptiveMaster(CouplingMaster):
                 self._step_all(t, b)
                 self._u = self._settle()
                 self.events.append(self.time)
+                self._history = None  # no slope across an event
                 return b, h
             if err is None:
-                err = self._error(u0, u1)
+                err = self._error(u0, u1, slopes, s)
+            order = 2.0 if any(slopes.values()) else 1.0
             if err > 1.0 and s > self._min_step:
                 self._restore(saved, t, u0)
                 self.stats["rejected"] = self.stats.get("rejected", 0) + 1
-                return 0.0, max(self._min_step, s * max(0.1, 0.8 / err))
+                return 0.0, max(self._min_step, s * max(0.1, 0.8 * err ** (-1.0 / order)))
             if err > 1.0:
                 self.stats["forced"] = self.stats.get("forced", 0) + 1
+                self._history = None  # a jump, not a slope
+            else:
+                self._history = (t, u0)
             self._u = u1
-            grow = 2.0 if err <= 0.4 else 0.8 / err
+            grow = 2.0 if err <= 0.25 else 0.8 * err ** (-1.0 / order)
             return s, min(h, s * max(1.0, grow))
         finally:
             self._free(saved)

@@ -1,7 +1,8 @@
-"""Build the three FMI 2.0 co-simulation FMUs with pythonfmu (``drainage build-fmus``).
+"""Build the FMI 2.0 co-simulation FMUs with pythonfmu (``drainage build-fmus``).
 
 Each FMU is built from its script in ``fmu_src/`` (``SoftContactDrainage.py``, ``DriveMotor.py``,
-``CantileverSpring.py``; class = modelIdentifier = file name) with the ``drainage_model``
+``CantileverSpring.py``, and ``SphereInertia.py``: a free sphere's inertia, for a contact
+driven by a separate mass; class = modelIdentifier = file name) with the ``drainage_model``
 package bundled into its ``resources/`` folder, and with ``canGetAndSetFMUstate`` and
 ``canSerializeFMUstate`` (``--handle-state --serialize-state``).
 
@@ -39,7 +40,7 @@ from ..scenario.bundled import bundled_dir
 __all__ = ["FMU_NAMES", "HOST_REQUIREMENTS", "build_fmus", "fmu_source_dir", "stage_package"]
 
 #: modelIdentifier of each FMU = class name = script stem.
-FMU_NAMES = ("SoftContactDrainage", "DriveMotor", "CantileverSpring")
+FMU_NAMES = ("SoftContactDrainage", "DriveMotor", "CantileverSpring", "SphereInertia")
 
 #: Python packages the host interpreter of a built FMU must provide (besides the importer):
 #: what the bundled ``drainage_model`` imports when the FMU is instantiated and stepped (pint

@@ -188,22 +188,30 @@ def _oscillator_error(master_cls, **kwargs) -> tuple[float, dict]:
     return float(np.max(np.abs(res["mass.x"] - exact))), stats
 
 
-def test_coupling_error_follows_the_tolerance():
-    """Split spring-mass: the force is held over each step (zero-order hold). With the
-    embedded estimate, a step is accepted when the force changed by at most ``tol`` times its
-    scale k x0 over it, so the force error stays below ``tol k x0`` and the position error
-    below ``tol x0 omega T`` (Duhamel: |dx| <= T max|dF| / (m omega)). The error is first
-    order in the tolerance (a 10x smaller tolerance: at least 5x smaller error) and far
-    below Jacobi's at the same communication step."""
+@pytest.mark.parametrize("hold", ["zero", "extrapolated"])
+def test_coupling_error_follows_the_tolerance(hold):
+    """Split spring-mass: the force is held over each step. A step is accepted when the force
+    at its end differs from its extrapolation (zero hold: the held value; extrapolated hold:
+    ``u0 + s u0'``) by at most ``tol`` times its scale k x0, so the held force is within about
+    ``tol k x0`` of the true one and the position error stays below ``tol x0 omega T``
+    (Duhamel: |dx| <= T max|dF| / (m omega)). The error is first order in the tolerance (10x
+    smaller tolerance: at least 5x smaller error) and far below Jacobi's at the same
+    communication step."""
     jacobi, _ = _oscillator_error(JacobiMaster)
-    errors = {}
+    errors, steps = {}, {}
     for tol in (1e-2, 1e-3):
-        err, stats = _oscillator_error(AdaptiveMaster, tolerance=tol)
-        errors[tol] = err
+        err, stats = _oscillator_error(AdaptiveMaster, tolerance=tol, hold=hold)
+        errors[tol], steps[tol] = err, stats["accepted"]
         assert err <= tol * X0 * OMEGA * T_END, (tol, err, stats)
         assert stats["rejected"] >= 1  # the control acted
     assert errors[1e-3] < errors[1e-2] / 5
     assert errors[1e-2] < jacobi / 10
+    if hold == "extrapolated":
+        # the extrapolated mean is exact for a linear signal: second-order coupling, so the
+        # steps grow as 1/sqrt(tol) (zero hold: 1/tol; measured 199 vs 4829 at 1e-3)
+        assert steps[1e-3] < 3.5 * steps[1e-2]
+    else:
+        assert steps[1e-3] > 7 * steps[1e-2]
 
 
 def test_step_doubling_also_controls_the_error():
