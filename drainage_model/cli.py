@@ -736,13 +736,26 @@ def cmd_cosim(args: argparse.Namespace) -> int:
     if step is not None and not step > 0:
         raise CommandError(f"--step = {args.step!r} is invalid: must be > 0 s")
     stop = to_si(args.stop_time, "time", "--stop-time") if args.stop_time is not None else None
+    tolerance = None
+    if args.tolerance is not None:
+        if args.master != "adaptive":
+            raise CommandError("--tolerance needs --master adaptive")
+        try:
+            tolerance = float(args.tolerance)
+        except ValueError:
+            tolerance = math.nan
+        if not (tolerance > 0 and math.isfinite(tolerance)):
+            raise CommandError(f"--tolerance = {args.tolerance!r} is invalid: must be a "
+                               f"number > 0 (relative coupling tolerance, e.g. 1e-4)")
+    engine = args.master if args.master is not None else args.engine
     out_dir = Path(args.output) if args.output is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)  # fail before a long run, not after
     try:
         if step is None:
             step = read_system(args.ssp, args.parameter_set).step_hint or 0.1
-        result = run_system(args.ssp, args.engine, step, args.parameter_set, stop)
+        result = run_system(args.ssp, engine, step, args.parameter_set, stop,
+                            tolerance=tolerance)
     except (SystemInputError, EngineUnavailable) as exc:
         raise CommandError(str(exc).splitlines()[0]) from None
     except Exception as exc:  # EngineError and anything the engine raised
@@ -969,10 +982,10 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.set_defaults(func=cmd_sweep)
 
     bssp = sub.add_parser("build-ssp", help="pack the SSP systems (.ssp) with the FMUs",
-                          description="Pack ConstantVelocityApproach.ssp and "
-                                      "ConstantForceDrainage.ssp (SSP 1.0, one variant .ssd per "
-                                      "parameter set) into DIR; the FMUs come from --fmu-dir "
-                                      "and are built there if missing.")
+                          description="Pack ConstantVelocityApproach.ssp, "
+                                      "ConstantForceDrainage.ssp and OscillatoryProbe.ssp (SSP "
+                                      "1.0, one variant .ssd per parameter set) into DIR; the "
+                                      "FMUs come from --fmu-dir and are built there if missing.")
     bssp.add_argument("-o", "--output", metavar="DIR", default="build/ssp",
                       help="output folder (default: build/ssp)")
     bssp.add_argument("--fmu-dir", metavar="DIR",
@@ -982,11 +995,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     cosim = sub.add_parser("cosim", help="run an SSP system on a co-simulation engine",
                            description="Run SYSTEM.ssp on libcosim, fmpy or OMSimulator with a "
-                                       "fixed communication step and write DIR/timeseries.csv "
-                                       "(the columns of 'drainage run').")
+                                       "fixed communication step, or on this package's Jacobi "
+                                       "or adaptive master (--master), and write "
+                                       "DIR/timeseries.csv (the columns of 'drainage run').")
     cosim.add_argument("ssp", metavar="SYSTEM.ssp")
     cosim.add_argument("--engine", choices=("libcosim", "fmpy", "omsimulator"),
                        default="libcosim", help="co-simulation engine (default: libcosim)")
+    cosim.add_argument("--master", choices=("jacobi", "adaptive"),
+                       help="run on this package's own master over fmpy's FMI API instead of "
+                            "--engine: jacobi (fixed step) or adaptive (events located by "
+                            "rollback, coupling error controlled)")
+    cosim.add_argument("--tolerance", metavar="TOL",
+                       help="relative coupling tolerance of --master adaptive (default 1e-4)")
     cosim.add_argument("--step", metavar="TIME",
                        help="communication step, e.g. 0.1s (default: the system's step hint)")
     cosim.add_argument("--parameter-set", metavar="NAME",

@@ -66,6 +66,7 @@ from .ssp_build import NS, component_problems, read_ssv_values
 
 __all__ = [
     "ENGINES",
+    "MASTER_ENGINES",
     "CosimResult",
     "EngineError",
     "EngineUnavailable",
@@ -77,7 +78,10 @@ __all__ = [
 ]
 
 ENGINES = ("libcosim", "fmpy", "omsimulator")
-_ENGINE_MODULES = {"libcosim": "libcosimpy", "fmpy": "fmpy", "omsimulator": "OMSimulator"}
+#: this package's masters (drainage_model.cosim.ssp_master), over fmpy's low-level FMI API
+MASTER_ENGINES = ("jacobi", "adaptive")
+_ENGINE_MODULES = {"libcosim": "libcosimpy", "fmpy": "fmpy", "omsimulator": "OMSimulator",
+                   "jacobi": "fmpy", "adaptive": "fmpy"}
 _DRAINAGE = "contact"
 #: prefix of a libcosim log line: "[time] [thread] [error]   [FMI status=..., category=...] "
 _LOGGED = re.compile(r"^.*?\[error\]\s*(\[FMI status=[^\]]*\]\s*)?")
@@ -599,16 +603,18 @@ _RUNNERS = {"libcosim": _run_libcosim, "fmpy": _run_fmpy, "omsimulator": _run_om
 # --------------------------------------------------------------------------------------------
 
 def run_in_process(archive: str | os.PathLike, engine: str, step: float,
-                   parameter_set: str | None = None, stop_time: float | None = None
-                   ) -> CosimResult:
+                   parameter_set: str | None = None, stop_time: float | None = None,
+                   tolerance: float | None = None) -> CosimResult:
     """Run in this process (see :func:`run_system`; the process may abort at exit)."""
-    if engine not in _RUNNERS:
-        raise SystemInputError(f"unknown engine {engine!r} (choose from {', '.join(ENGINES)})")
+    if engine not in _RUNNERS and engine not in MASTER_ENGINES:
+        raise SystemInputError(f"unknown engine {engine!r} (choose from "
+                               f"{', '.join(ENGINES + MASTER_ENGINES)})")
     import importlib.util
 
     if importlib.util.find_spec(_ENGINE_MODULES[engine]) is None:
         hint = {"libcosim": "pip install 'drainage-model[cosim]'",
-                "fmpy": "pip install fmpy",
+                "fmpy": "pip install fmpy", "jacobi": "pip install fmpy",
+                "adaptive": "pip install fmpy",
                 "omsimulator": "pip install OMSimulator"}[engine]
         raise EngineUnavailable(f"engine {engine} needs the Python package "
                                 f"{_ENGINE_MODULES[engine]!r}: {hint}")
@@ -620,7 +626,12 @@ def run_in_process(archive: str | os.PathLike, engine: str, step: float,
     if not stop > desc.start_time:
         raise SystemInputError(f"stop time {stop!r} s must be after the start time "
                           f"{desc.start_time!r} s")
-    result = _RUNNERS[engine](desc, float(step), stop)
+    if engine in MASTER_ENGINES:
+        from .ssp_master import run_with_master
+
+        result = run_with_master(desc, float(step), stop, engine, tolerance)
+    else:
+        result = _RUNNERS[engine](desc, float(step), stop)
     result.stats = {"system": desc.system, "parameter_set": desc.parameter_set,
                     "engine": engine, "step_size": float(step), **result.stats}
     return result
@@ -628,16 +639,20 @@ def run_in_process(archive: str | os.PathLike, engine: str, step: float,
 
 def run_system(archive: str | os.PathLike, engine: str = "libcosim", step: float = 0.1,
                parameter_set: str | None = None, stop_time: float | None = None, *,
-               isolate: bool = True, timeout: float | None = None) -> CosimResult:
-    """Run the system in ``archive`` on ``engine`` with communication step ``step`` (s), the
-    variant ``parameter_set`` (default: ``SystemStructure.ssd``) to ``stop_time`` (default: its
-    DefaultExperiment). ``isolate``: in a child process (default). Raises ``EngineError``."""
+               isolate: bool = True, timeout: float | None = None,
+               tolerance: float | None = None) -> CosimResult:
+    """Run the system in ``archive`` on ``engine`` (or on one of :data:`MASTER_ENGINES`, with
+    the coupling ``tolerance`` of the adaptive master) with communication step ``step`` (s),
+    the variant ``parameter_set`` (default: ``SystemStructure.ssd``) to ``stop_time`` (default:
+    its DefaultExperiment). ``isolate``: in a child process (default). Raises
+    ``EngineError``."""
     if not isolate:
-        return run_in_process(archive, engine, step, parameter_set, stop_time)
+        return run_in_process(archive, engine, step, parameter_set, stop_time, tolerance)
     with tempfile.TemporaryDirectory(prefix="drainage-cosim-") as tmp:
         out = Path(tmp) / "result.npz"
         spec = {"archive": str(archive), "engine": engine, "step": float(step),
-                "parameter_set": parameter_set, "stop_time": stop_time, "output": str(out)}
+                "parameter_set": parameter_set, "stop_time": stop_time, "output": str(out),
+                "tolerance": tolerance}
         env = dict(os.environ)
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             env.setdefault(var, "1")
@@ -667,7 +682,7 @@ def _child(argv: Sequence[str]) -> int:
     spec = json.loads(argv[0])
     try:
         result = run_in_process(spec["archive"], spec["engine"], spec["step"],
-                                spec["parameter_set"], spec["stop_time"])
+                                spec["parameter_set"], spec["stop_time"], spec.get("tolerance"))
         result.save(spec["output"])
         status = 0
     except EngineUnavailable as exc:

@@ -87,3 +87,46 @@ def test_omsimulator_when_importable(archives):
 
     res = run_system(archives["ConstantForceDrainage"], "omsimulator", 0.5, "coarse")
     assert res.motor_stop_time is not None and 68 < res.motor_stop_time < 72
+
+
+def test_build_ssp_help_names_every_system(capsys):
+    from drainage_model.cli import build_parser
+    from drainage_model.cosim.ssp_build import SYSTEMS
+
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["build-ssp", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    missing = [name for name in SYSTEMS if f"{name}.ssp" not in text]
+    assert not missing, text
+
+
+@pytest.mark.parametrize("master", ["jacobi", "adaptive"])
+def test_cosim_command_on_the_package_masters(archives, tmp_path, master):
+    """`drainage cosim --master`: the constant-force system on the package's masters. The
+    adaptive master stops the motor at the force set point, located inside a step, so the
+    force never exceeds it (the peak lies between two rows, within 1 % of the set point);
+    Jacobi stops two to three steps late and overshoots. Both write the run columns from
+    t = 0."""
+    out = tmp_path / master
+    extra = ["--tolerance", "1e-3"] if master == "adaptive" else []
+    proc = _drainage("cosim", archives["ConstantForceDrainage"], "--master", master,
+                     "--step", "0.5s", "--parameter-set", "coarse", "--stop-time", "80 s",
+                     "--output", out, *extra)
+    assert proc.returncode == 0, proc.stderr
+    assert f"engine {master}, communication step" in " ".join(proc.stdout.split())
+    cols = read_timeseries(out / "timeseries.csv")
+    assert cols["time"][0] == 0.0 and cols["time"][-1] == 80.0
+    s = read_scenario_header(out / "timeseries.csv")
+    assert s.protocol.motor_stop_time is not None and 68 < s.protocol.motor_stop_time < 72
+    peak = cols["hydrodynamic_force"].max()
+    if master == "adaptive":
+        assert 0.99 * 150e-6 < peak <= 150e-6
+    else:
+        assert peak > 150e-6
+
+
+def test_cosim_tolerance_needs_the_adaptive_master(archives):
+    proc = _drainage("cosim", archives["ConstantForceDrainage"], "--master", "jacobi",
+                     "--tolerance", "1e-3")
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "drainage: error: --tolerance needs --master adaptive"
