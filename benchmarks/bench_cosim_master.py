@@ -176,10 +176,10 @@ def run_one(scene: Scene, master: str, h: float, tol: float | None) -> dict:
 
 
 PLAN = {
-    "constant_velocity": {"jacobi": (1.0, 0.5, 0.1, 0.05, 0.01),
-                          "adaptive": ((1.0, 1e-3), (0.1, 1e-3), (0.1, 1e-5))},
+    "constant_velocity": {"jacobi": (1.0, 0.1, 0.01),
+                          "adaptive": ((1.0, 1e-3), (0.1, 1e-4))},
     "constant_force": {"jacobi": (1.0, 0.5, 0.1, 0.05, 0.01),
-                       "adaptive": ((1.0, 1e-3), (0.1, 1e-3), (0.1, 1e-5))},
+                       "adaptive": ((1.0, 1e-3), (0.5, 1e-3), (0.1, 1e-4))},
     "bounce": {"jacobi": (1e-3, 5e-4, 2.5e-4, 1e-4),
                "adaptive": ((1e-3, 3e-2), (1e-3, 1e-2), (1e-3, 3e-3))},
 }
@@ -200,12 +200,115 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+PAGE = """# Co-simulation masters: Jacobi and adaptive
+
+This page is written by `benchmarks/bench_cosim_master.py` (command at the end); the numbers are
+one run on a shared 2-core machine, so wall times are comparable within the page only.
+
+## The two masters
+
+`JacobiMaster` (`drainage_model/cosim/fmi_master.py`) is the fixed-step loop every engine here
+uses (libcosim's fixed step and fmpy's SSP runner do the same): at each communication point all
+outputs are read, all inputs set, every FMU steps by h with its inputs held. Each feedthrough
+link adds one step of lag, so the constant-force stop (force -> spring -> motor -> drainage) is
+seen two to three steps late and the error is first order in h.
+
+`AdaptiveMaster` (`drainage_model/cosim/event_master.py`) keeps the same components,
+connections and rows (one per communication point) and between two points takes internal
+steps that it can undo (`fmi2GetFMUstate`/`fmi2SetFMUstate`):
+
+- the interface is settled at every point: inputs iterated to `u = y(u)` (fixed point; Newton
+  with a finite-difference interface Jacobian for a Real loop whose fixed point does not settle),
+  so a chain of feedthroughs acts at once;
+- events: a declared `Threshold` (a connected output reaching a level) or a connected Boolean
+  that changed makes it roll back and locate the instant to `event_tolerance` (default 1e-6 h):
+  Illinois regula falsi on the threshold, bisection on the Boolean; it continues from the
+  event;
+- coupling error: error-controlled inputs are held at their extrapolated mean over the step,
+  `u0 + (s/2) u0'` (exact for a linear signal: second-order coupling), and the step is rejected
+  and retried when the value at the end of the step differs from `u0 + s u0'` by more than
+  `tolerance` times the signal's scale (embedded extrapolation estimate); `error_estimate =
+  "doubling"` compares one step with two half steps instead (three times the work).
+  Error-controlled are the Real inputs that act through a state of their unit: an input that
+  every output of its unit depends on directly (the spring's force) is exact at the points
+  after the interface is settled. `controlled=` overrides the choice.
+
+From the command line: `drainage cosim SYSTEM.ssp --master adaptive [--tolerance 1e-4]`
+(`--master jacobi` for the fixed-step loop); a CantileverSpring's finite `stop_force` becomes
+the threshold on the force it receives.
+
+## What each master supports here
+
+| | Jacobi (this package, libcosim fixed step, fmpy SSP) | AdaptiveMaster |
+|---|---|---|
+| communication step | fixed | internal steps between fixed output points |
+| feedthrough chains | one step of lag per link | settled at each point |
+| algebraic loops | not iterated | fixed point, Newton (finite differences) |
+| events inside a step | seen at the next point | located by rollback to `event_tolerance` |
+| coupling error control | none | embedded extrapolation or step doubling |
+| FMU capabilities needed | doStep | doStep, get/set FMU state |
+
+Not done: implicit (iterated) macro steps for stiff loops through states (the bounce below is
+coupled explicitly, with the error control choosing the steps), input derivatives
+(`fmi2SetRealInputDerivatives`: pythonfmu does not provide `canInterpolateInputs`), and FMI 3.0
+(the FMUs are FMI 2.0).
+
+## Scenes
+
+- **constant_velocity**: DriveMotor -> SoftContactDrainage -> CantileverSpring -> DriveMotor at
+  62 nm/s for 120 s (Fig. 4b scenario, 80 radial nodes, rtol 1e-5). A constant input has no
+  coupling error: both masters equal the direct solver to the last bit.
+- **constant_force**: the same loop, the motor stopped when the film force reaches 150 uN;
+  reference: the direct solver stopped at the crossing instant (bisection to 1e-9 s).
+- **bounce**: a free sphere (R = 5 cm, 513 g, U0 = 3.67 mm/s onto a 1 MPa half space in
+  1 mPa s oil, St = 40) whose inertia is the SphereInertia FMU and whose film is
+  SoftContactDrainage on a rigid mount driven by the inertia's velocity, 60 ms (approach,
+  elastic rebound, exit). Reference: SoftContactDrainage's own free sphere (the monolithic
+  solution), at the same communication points.
+
+Error: `max |y - y_ref| / max |y_ref|` over the communication points, the larger of the central
+gap and the hydrodynamic force. Internal steps: accepted steps of the adaptive master
+(Jacobi: the communication steps).
+
+## Coupling error and wall time
+
+{table}
+
+## Constant force at h = 0.1 s, side by side
+
+{ratio}
+
+Reproduce: `python benchmarks/bench_cosim_master.py --output docs/cosim/masters.md` (about
+5 minutes here; `--quick` for a smoke run).
+"""
+
+
+def ratio_runs(scene: Scene, repeat: int) -> tuple[list[dict], str]:
+    """Jacobi and adaptive at h = 0.1 s on the constant-force scene, interleaved."""
+    rows = []
+    for _ in range(repeat):
+        rows.append(run_one(scene, "jacobi", 0.1, None))
+        rows.append(run_one(scene, "adaptive", 0.1, 1e-4))
+    jac = sorted(r["wall"] for r in rows if r["master"] == "jacobi")
+    ada = sorted(r["wall"] for r in rows if r["master"] == "adaptive")
+    err_j = max(r["error"] for r in rows if r["master"] == "jacobi")
+    err_a = max(r["error"] for r in rows if r["master"] == "adaptive")
+    ratio = float(np.median(ada) / np.median(jac))
+    text = (f"{repeat} interleaved runs each: Jacobi error {err_j:.2e}, median wall time "
+            f"{np.median(jac):.2f} s; adaptive (tolerance 1e-4) error {err_a:.2e}, median wall "
+            f"time {np.median(ada):.2f} s; ratio adaptive / Jacobi = {ratio:.2f} (target: error "
+            f"<= 1e-4 at <= 3x Jacobi's wall time).")
+    return rows, text
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", nargs="+", default=list(PLAN), choices=list(PLAN))
     ap.add_argument("--output", help="write the Markdown tables to this file")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--fmu-dir", help="use the FMUs in this folder (default: build them)")
+    ap.add_argument("--repeat", type=int, default=3,
+                    help="interleaved constant-force runs for the wall-time ratio (default 3)")
     args = ap.parse_args(argv)
     plan = QUICK if args.quick else PLAN
     with tempfile.TemporaryDirectory() as tmp, threadpool_limits(limits=1):
@@ -220,11 +323,15 @@ def main(argv=None) -> int:
                 rows.append(run_one(scene, "jacobi", h, None))
             for h, tol in plan[name]["adaptive"]:
                 rows.append(run_one(scene, "adaptive", h, tol))
+        ratio = "(not run)"
+        if "constant_force" in args.scenes and not args.quick:
+            _rows, ratio = ratio_runs(Scene("constant_force", fmus), args.repeat)
     text = table(rows)
     print(text)
+    print(ratio)
     if args.output:
         Path(args.output).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.output).write_text(text + "\n")
+        Path(args.output).write_text(PAGE.replace("{table}", text).replace("{ratio}", ratio))
     return 0
 
 

@@ -747,15 +747,19 @@ def cmd_cosim(args: argparse.Namespace) -> int:
         if not (tolerance > 0 and math.isfinite(tolerance)):
             raise CommandError(f"--tolerance = {args.tolerance!r} is invalid: must be a "
                                f"number > 0 (relative coupling tolerance, e.g. 1e-4)")
-    engine = args.master if args.master is not None else args.engine
     out_dir = Path(args.output) if args.output is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)  # fail before a long run, not after
     try:
         if step is None:
             step = read_system(args.ssp, args.parameter_set).step_hint or 0.1
-        result = run_system(args.ssp, engine, step, args.parameter_set, stop,
-                            tolerance=tolerance)
+        if args.master is not None:
+            from .cosim.ssp_master import run_master_system
+
+            result = run_master_system(args.ssp, args.master, step, args.parameter_set, stop,
+                                       tolerance=tolerance)
+        else:
+            result = run_system(args.ssp, args.engine, step, args.parameter_set, stop)
     except (SystemInputError, EngineUnavailable) as exc:
         raise CommandError(str(exc).splitlines()[0]) from None
     except Exception as exc:  # EngineError and anything the engine raised

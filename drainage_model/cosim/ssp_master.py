@@ -32,18 +32,24 @@ from .fmi_master import Component, JacobiMaster, MasterError
 from .fmi_support import NEVER
 from .ssp_run import (
     _DRAINAGE,
+    MASTER_ENGINES,
     CosimResult,
     EngineError,
+    EngineUnavailable,
     SystemDescription,
     SystemInputError,
     _grid,
     _outputs,
     _plain,
+    child_main,
+    describe_run,
+    run_system,
 )
 
-__all__ = ["MASTERS", "run_with_master", "thresholds"]
+__all__ = ["MASTERS", "run_master_in_process", "run_master_system", "run_with_master",
+           "thresholds"]
 
-MASTERS = ("jacobi", "adaptive")
+MASTERS = MASTER_ENGINES
 
 
 def thresholds(desc: SystemDescription) -> list[Threshold]:
@@ -106,3 +112,39 @@ def run_with_master(desc: SystemDescription, step: float, stop: float, master: s
     return CosimResult(desc.system, master, desc.parameter_set, step, np.asarray(rows["time"]),
                        table, applied, {c: _plain(v) for c, v in desc.parameters.items()},
                        stats)
+
+
+def run_master_in_process(archive, master: str, step: float, parameter_set: str | None = None,
+                          stop_time: float | None = None, tolerance: float | None = None
+                          ) -> CosimResult:
+    """:func:`run_with_master` on the chosen variant of ``archive`` (in this process)."""
+    if master not in MASTERS:
+        raise SystemInputError(f"unknown master {master!r} (choose from {', '.join(MASTERS)})")
+    import importlib.util
+
+    if importlib.util.find_spec("fmpy") is None:
+        raise EngineUnavailable(f"master {master} needs the Python package 'fmpy': "
+                                "pip install fmpy")
+    desc, stop = describe_run(archive, parameter_set, stop_time)
+    result = run_with_master(desc, float(step), stop, master, tolerance)
+    result.stats = {"system": desc.system, "parameter_set": desc.parameter_set,
+                    "engine": master, "step_size": float(step), **result.stats}
+    return result
+
+
+def run_master_system(archive, master: str = "adaptive", step: float = 0.1,
+                      parameter_set: str | None = None, stop_time: float | None = None, *,
+                      tolerance: float | None = None, isolate: bool = True,
+                      timeout: float | None = None) -> CosimResult:
+    """Run ``archive`` on the package's ``master`` (see
+    :func:`drainage_model.cosim.ssp_run.run_system`; by default in a child process)."""
+    if not isolate:
+        return run_master_in_process(archive, master, step, parameter_set, stop_time, tolerance)
+    return run_system(archive, master, step, parameter_set, stop_time, timeout=timeout,
+                      tolerance=tolerance, child_module="drainage_model.cosim.ssp_master")
+
+
+if __name__ == "__main__":
+    import sys
+
+    child_main(sys.argv[1:], runner=run_master_in_process)

@@ -68,6 +68,8 @@ __all__ = [
     "ENGINES",
     "MASTER_ENGINES",
     "CosimResult",
+    "child_main",
+    "describe_run",
     "EngineError",
     "EngineUnavailable",
     "SystemInputError",
@@ -78,10 +80,10 @@ __all__ = [
 ]
 
 ENGINES = ("libcosim", "fmpy", "omsimulator")
-#: this package's masters (drainage_model.cosim.ssp_master), over fmpy's low-level FMI API
+#: this package's masters, over fmpy's low-level FMI API: run by
+#: :mod:`drainage_model.cosim.ssp_master` (which imports this module, not the reverse)
 MASTER_ENGINES = ("jacobi", "adaptive")
-_ENGINE_MODULES = {"libcosim": "libcosimpy", "fmpy": "fmpy", "omsimulator": "OMSimulator",
-                   "jacobi": "fmpy", "adaptive": "fmpy"}
+_ENGINE_MODULES = {"libcosim": "libcosimpy", "fmpy": "fmpy", "omsimulator": "OMSimulator"}
 _DRAINAGE = "contact"
 #: prefix of a libcosim log line: "[time] [thread] [error]   [FMI status=..., category=...] "
 _LOGGED = re.compile(r"^.*?\[error\]\s*(\[FMI status=[^\]]*\]\s*)?")
@@ -602,22 +604,9 @@ _RUNNERS = {"libcosim": _run_libcosim, "fmpy": _run_fmpy, "omsimulator": _run_om
 # Entry points
 # --------------------------------------------------------------------------------------------
 
-def run_in_process(archive: str | os.PathLike, engine: str, step: float,
-                   parameter_set: str | None = None, stop_time: float | None = None,
-                   tolerance: float | None = None) -> CosimResult:
-    """Run in this process (see :func:`run_system`; the process may abort at exit)."""
-    if engine not in _RUNNERS and engine not in MASTER_ENGINES:
-        raise SystemInputError(f"unknown engine {engine!r} (choose from "
-                               f"{', '.join(ENGINES + MASTER_ENGINES)})")
-    import importlib.util
-
-    if importlib.util.find_spec(_ENGINE_MODULES[engine]) is None:
-        hint = {"libcosim": "pip install 'drainage-model[cosim]'",
-                "fmpy": "pip install fmpy", "jacobi": "pip install fmpy",
-                "adaptive": "pip install fmpy",
-                "omsimulator": "pip install OMSimulator"}[engine]
-        raise EngineUnavailable(f"engine {engine} needs the Python package "
-                                f"{_ENGINE_MODULES[engine]!r}: {hint}")
+def describe_run(archive: str | os.PathLike, parameter_set: str | None,
+                 stop_time: float | None) -> tuple[SystemDescription, float]:
+    """The chosen variant of ``archive`` and the stop time (given or its DefaultExperiment)."""
     desc = read_system(archive, parameter_set)
     stop = desc.stop_time if stop_time is None else float(stop_time)
     if stop is None:
@@ -625,13 +614,32 @@ def run_in_process(archive: str | os.PathLike, engine: str, step: float,
                                "pass a stop time")
     if not stop > desc.start_time:
         raise SystemInputError(f"stop time {stop!r} s must be after the start time "
-                          f"{desc.start_time!r} s")
-    if engine in MASTER_ENGINES:
-        from .ssp_master import run_with_master
+                               f"{desc.start_time!r} s")
+    return desc, stop
 
-        result = run_with_master(desc, float(step), stop, engine, tolerance)
-    else:
-        result = _RUNNERS[engine](desc, float(step), stop)
+
+def run_in_process(archive: str | os.PathLike, engine: str, step: float,
+                   parameter_set: str | None = None, stop_time: float | None = None,
+                   tolerance: float | None = None) -> CosimResult:
+    """Run in this process (see :func:`run_system`; the process may abort at exit).
+    ``tolerance`` is for the package's adaptive master only (none of these engines has one)."""
+    if tolerance is not None:
+        raise SystemInputError(f"engine {engine} has no coupling tolerance")
+    if engine in MASTER_ENGINES:
+        raise SystemInputError(f"engine {engine!r} is a master of this package: run it with "
+                               "drainage_model.cosim.ssp_master.run_master_system")
+    if engine not in _RUNNERS:
+        raise SystemInputError(f"unknown engine {engine!r} (choose from {', '.join(ENGINES)})")
+    import importlib.util
+
+    if importlib.util.find_spec(_ENGINE_MODULES[engine]) is None:
+        hint = {"libcosim": "pip install 'drainage-model[cosim]'",
+                "fmpy": "pip install fmpy",
+                "omsimulator": "pip install OMSimulator"}[engine]
+        raise EngineUnavailable(f"engine {engine} needs the Python package "
+                                f"{_ENGINE_MODULES[engine]!r}: {hint}")
+    desc, stop = describe_run(archive, parameter_set, stop_time)
+    result = _RUNNERS[engine](desc, float(step), stop)
     result.stats = {"system": desc.system, "parameter_set": desc.parameter_set,
                     "engine": engine, "step_size": float(step), **result.stats}
     return result
@@ -640,11 +648,13 @@ def run_in_process(archive: str | os.PathLike, engine: str, step: float,
 def run_system(archive: str | os.PathLike, engine: str = "libcosim", step: float = 0.1,
                parameter_set: str | None = None, stop_time: float | None = None, *,
                isolate: bool = True, timeout: float | None = None,
-               tolerance: float | None = None) -> CosimResult:
-    """Run the system in ``archive`` on ``engine`` (or on one of :data:`MASTER_ENGINES`, with
-    the coupling ``tolerance`` of the adaptive master) with communication step ``step`` (s),
-    the variant ``parameter_set`` (default: ``SystemStructure.ssd``) to ``stop_time`` (default:
-    its DefaultExperiment). ``isolate``: in a child process (default). Raises
+               tolerance: float | None = None,
+               child_module: str = "drainage_model.cosim.ssp_run") -> CosimResult:
+    """Run the system in ``archive`` on ``engine`` with communication step ``step`` (s), the
+    variant ``parameter_set`` (default: ``SystemStructure.ssd``) to ``stop_time`` (default: its
+    DefaultExperiment). ``isolate``: in a child process (default), ``python -m child_module``
+    (whose ``__main__`` calls :func:`child_main` with its own in-process runner; the
+    package's masters use this, :mod:`drainage_model.cosim.ssp_master`). Raises
     ``EngineError``."""
     if not isolate:
         return run_in_process(archive, engine, step, parameter_set, stop_time, tolerance)
@@ -656,7 +666,7 @@ def run_system(archive: str | os.PathLike, engine: str = "libcosim", step: float
         env = dict(os.environ)
         for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
             env.setdefault(var, "1")
-        proc = subprocess.run([sys.executable, "-m", "drainage_model.cosim.ssp_run",
+        proc = subprocess.run([sys.executable, "-m", child_module,
         json.dumps(spec)],
                               capture_output=True, text=True, env=env, timeout=timeout)
         if proc.returncode == 0 and out.is_file():
@@ -678,11 +688,13 @@ def run_system(archive: str | os.PathLike, engine: str = "libcosim", step: float
         raise cls(message + "\n" + "\n".join((log + lines)[-40:]))
 
 
-def _child(argv: Sequence[str]) -> int:
+def child_main(argv: Sequence[str], runner=run_in_process) -> int:
+    """Entry point of the child process of :func:`run_system`: run ``runner`` (signature of
+    :func:`run_in_process`) on the JSON spec ``argv[0]``, save the result, ``os._exit``."""
     spec = json.loads(argv[0])
     try:
-        result = run_in_process(spec["archive"], spec["engine"], spec["step"],
-                                spec["parameter_set"], spec["stop_time"], spec.get("tolerance"))
+        result = runner(spec["archive"], spec["engine"], spec["step"], spec["parameter_set"],
+                        spec["stop_time"], spec.get("tolerance"))
         result.save(spec["output"])
         status = 0
     except EngineUnavailable as exc:
@@ -710,4 +722,4 @@ def _child(argv: Sequence[str]) -> int:
 
 
 if __name__ == "__main__":
-    _child(sys.argv[1:])
+    child_main(sys.argv[1:])
