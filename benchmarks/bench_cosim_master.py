@@ -32,6 +32,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import os
 import sys
@@ -153,6 +154,72 @@ class Scene:
         return max(errs)
 
 
+def run_ecco(scene: Scene, h: float, tol: float) -> dict:
+    """libcosim's ECCO (Sadjina & Pedersen 2020: energy-conservation-based step control, not
+    iterative) on the bounce: the inertia-film power bond (velocity, force); initial step
+    1e-4 s, steps in [1e-6, h]; its samples interpolated linearly to the communication points."""
+    from fmpy import read_model_description
+    from libcosimpy.CosimAlgorithm import CosimAlgorithm, EccoParams
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.WARNING)
+    refs = {}
+    for comp in scene.components():
+        md = read_model_description(str(comp.fmu))
+        refs[comp.name] = {v.name: (v.valueReference, v.type) for v in md.modelVariables}
+    algo = CosimAlgorithm.create_ecco_algorithm(EccoParams(
+        safety_factor=0.8, step_size=1e-4, min_step_size=1e-6, max_step_size=h,
+        min_change_rate=0.2, max_change_rate=1.5, abs_tolerance=tol, rel_tolerance=tol,
+        p_gain=0.2, i_gain=0.15))
+    ex = CosimExecution.from_algorithm(algo)
+    index = {}
+    defaults = _values({})
+    for comp in scene.components():
+        index[comp.name] = ex.add_local_slave(CosimLocalSlave(str(comp.fmu), comp.name))
+        for key, value in comp.parameters.items():
+            if comp.name == "drainage" and not isinstance(value, str) and value == defaults[key]:
+                continue
+            ref, typ = refs[comp.name][key]
+            if typ == "Real":
+                ex.real_initial_value(index[comp.name], ref, float(value))
+            elif typ == "Integer":
+                ex.integer_initial_value(index[comp.name], ref, int(value))
+            elif typ == "String":
+                ex.string_initial_value(index[comp.name], ref, str(value))
+    iv, dv = refs["inertia"], refs["drainage"]
+    i, d = index["inertia"], index["drainage"]
+    ex.connect_real_variables(i, iv["velocity"][0], d, dv["drive_velocity"][0])
+    ex.connect_real_variables(d, dv["hydrodynamic_force"][0], i, iv["hydrodynamic_force"][0])
+    algo.add_power_bond(i, iv["velocity"][0], iv["hydrodynamic_force"][0],
+                        d, dv["hydrodynamic_force"][0], dv["drive_velocity"][0])
+    last = CosimObserver.create_last_value()  # exposes every variable (ECCO reads inputs)
+    series = CosimObserver.create_time_series()
+    ex.add_observer(last)
+    ex.add_observer(series)
+    for n in COMPARED:
+        series.start_time_series(d, dv[n][0], CosimVariableType.REAL)
+    t0 = time.perf_counter()
+    if not ex.simulate_until(int(round(scene.stop * 1e9))):
+        raise RuntimeError("ECCO run failed")
+    wall = time.perf_counter() - t0
+    grid = communication_points(0.0, scene.stop, h)
+    result = {}
+    for n in COMPARED:
+        tt, _steps, vals = series.time_series_real_samples(d, dv[n][0], 0, 1_000_000)
+        t = np.asarray(tt, dtype=float) * 1e-9
+        result["drainage." + n] = np.interp(grid, t, np.asarray(vals, dtype=float))
+    err = scene.error(result, h)
+    row = {"scene": scene.name, "master": "libcosim ECCO", "h": h, "tol": tol, "error": err,
+           "wall": wall, "steps": len(t), "rejected": 0, "trials": 0}
+    print(f"{scene.name:18s} ECCO     h = {h:<7g} tol = {tol!s:7s} error {err:.3e}  "
+          f"wall {wall:7.2f} s  steps {row['steps']}", flush=True)
+    return row
+
+
 def run_one(scene: Scene, master: str, h: float, tol: float | None) -> dict:
     record = ["drainage." + n for n in COMPARED]
     t0 = time.perf_counter()
@@ -181,12 +248,13 @@ PLAN = {
     "constant_force": {"jacobi": (1.0, 0.5, 0.1, 0.05, 0.01),
                        "adaptive": ((1.0, 1e-3), (0.5, 1e-3), (0.1, 1e-4))},
     "bounce": {"jacobi": (1e-3, 5e-4, 2.5e-4, 1e-4),
-               "adaptive": ((1e-3, 3e-2), (1e-3, 1e-2), (1e-3, 3e-3))},
+               "adaptive": ((1e-3, 3e-2), (1e-3, 1e-2), (1e-3, 3e-3)),
+               "ecco": ((1e-3, 1e-7), (1e-3, 1e-8), (1e-3, 1e-9))},
 }
 QUICK = {
     "constant_velocity": {"jacobi": (1.0,), "adaptive": ((1.0, 1e-3),)},
     "constant_force": {"jacobi": (0.1,), "adaptive": ((0.1, 1e-3),)},
-    "bounce": {"jacobi": (1e-3,), "adaptive": ((1e-3, 3e-2),)},
+    "bounce": {"jacobi": (1e-3,), "adaptive": ((1e-3, 3e-2),), "ecco": ((1e-3, 1e-7),)},
 }
 
 
@@ -252,6 +320,19 @@ Not done: implicit (iterated) macro steps for stiff loops through states (the bo
 coupled explicitly, with the error control choosing the steps), input derivatives
 (`fmi2SetRealInputDerivatives`: pythonfmu does not provide `canInterpolateInputs`), and FMI 3.0
 (the FMUs are FMI 2.0).
+
+## libcosim's ECCO
+
+libcosimpy 0.0.6 exposes libcosim's ECCO algorithm (energy-conservation-based coupling error
+control, Sadjina & Pedersen 2020): non-iterative, a PI controller on the residual power of
+declared power bonds (an output/input pair on each side whose product is a power). It cannot
+run the SSP systems: `CosimExecution.from_ssp_file` builds a fixed-step execution, and the
+motor-drainage-spring loop has no power bond (the DriveMotor takes no force, the spring's
+force is a measurement). It runs the bounce, built by hand (`from_algorithm`, local slaves,
+connections, one bond: inertia velocity/force with drainage force/velocity; a last-value
+observer must be added or ECCO fails with "Variable with reference 3 not found in exposed
+variables"). Its tolerances are on the power residual (W; the bounce exchanges up to about
+4e-4 W); its samples are interpolated linearly to the communication points for the error.
 
 ## Scenes
 
@@ -323,6 +404,9 @@ def main(argv=None) -> int:
                 rows.append(run_one(scene, "jacobi", h, None))
             for h, tol in plan[name]["adaptive"]:
                 rows.append(run_one(scene, "adaptive", h, tol))
+            if plan[name].get("ecco") and importlib.util.find_spec("libcosimpy") is not None:
+                for h, tol in plan[name]["ecco"]:
+                    rows.append(run_ecco(scene, h, tol))
         ratio = "(not run)"
         if "constant_force" in args.scenes and not args.quick:
             _rows, ratio = ratio_runs(Scene("constant_force", fmus), args.repeat)
