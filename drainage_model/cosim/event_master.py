@@ -214,12 +214,13 @@ class AdaptiveMaster(CouplingMaster):
         (value,) = self._call(inst, f"get {var}", inst.get, [var])
         return float(value)
 
-    def _locate(self, t: float, s: float, saved, u0, g0: list[float], crossed: list[int]
-                ) -> float:
-        """Offset of the first event in ``(0, s]`` (rolled back and retried; see module doc)."""
+    def _locate(self, t: float, s: float, saved, u0, signals: tuple[list, list],
+                crossed: list[int]) -> float:
+        """Offset of the first event in ``(0, s]`` (rolled back and retried; see module doc);
+        ``signals``: the threshold signals at the start and at the end of the step."""
         tol = min(self._event_tol, 0.5 * s)
         best, trials = s, 0
-        starts = [self._signal_start[i] for i in range(len(self.thresholds))]
+        starts, ends = signals
         for i in crossed:
             th = self.thresholds[i]
 
@@ -228,8 +229,9 @@ class AdaptiveMaster(CouplingMaster):
                 self._step_all(t, offset)
                 return th.indicator(self._signal(th), prev)
 
-            gs = th.indicator(self._signal_end[i], starts[i])
-            b, n = locate_crossing(g, s, g0[i], gs, tol)
+            g0 = th.indicator(starts[i], starts[i])
+            gs = th.indicator(ends[i], starts[i])
+            b, n = locate_crossing(g, s, g0, gs, tol)
             best, trials = min(best, b), trials + n
         if not crossed:
             booleans = [k for k in u0 if k not in self._scale]
@@ -289,26 +291,26 @@ class AdaptiveMaster(CouplingMaster):
         saved = self._save()
         try:
             u0 = dict(self._u)
+            starts = [self._signal(th) for th in self.thresholds]
+            g0 = [th.indicator(v, v) for th, v in zip(self.thresholds, starts, strict=True)]
             slopes = self._slopes(t, u0)
             if any(slopes.values()):
                 # the held value is the extrapolated mean over the step, u0 + (s/2) u0':
                 # exact for a linear signal, so the coupling is second order
                 self._write({k: float(u0[k]) + 0.5 * s * slopes[k] for k in self._controlled})
-            g0 = [th.indicator(self._signal(th)) for th in self.thresholds]
-            self._signal_start = [self._signal(th) for th in self.thresholds]
             if self.error_estimate == "doubling":
                 err = self._doubling_error(t, s, saved, u0)
             else:
                 self._step_all(t, s)
                 err = None
             u1 = self._settle()
-            self._signal_end = [self._signal(th) for th in self.thresholds]
-            g1 = [th.indicator(v, p) for th, v, p in
-                  zip(self.thresholds, self._signal_end, self._signal_start, strict=True)]
+            ends = [self._signal(th) for th in self.thresholds]
+            g1 = [th.indicator(v, p) for th, v, p in zip(self.thresholds, ends, starts,
+                                                         strict=True)]
             crossed = [i for i in range(len(g0)) if g0[i] < 0.0 <= g1[i]]
             flipped = any(u1[k] != u0[k] for k in u0 if k not in self._scale)
             if crossed or flipped:
-                b = self._locate(t, s, saved, u0, g0, crossed)
+                b = self._locate(t, s, saved, u0, (starts, ends), crossed)
                 self._restore(saved, t, u0)
                 self._step_all(t, b)
                 self._u = self._settle()

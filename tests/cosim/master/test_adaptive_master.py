@@ -251,3 +251,23 @@ def test_root_finders():
 def test_bad_options_are_named(kwargs, match):
     with pytest.raises(ValueError, match=match):
         AdaptiveMaster(_clamp_components(), CLAMP, **kwargs)
+
+
+def test_ssp_systems_give_the_spring_set_point_as_threshold():
+    from pathlib import Path
+
+    from drainage_model.cosim.fmi_support import NEVER
+    from drainage_model.cosim.ssp_master import thresholds
+    from drainage_model.cosim.ssp_run import SystemDescription
+
+    def desc(stop_force):
+        params = {} if stop_force is None else {"stop_force": ("Real", stop_force, "N")}
+        return SystemDescription(
+            Path("x.ssp"), "SystemStructure.ssd", "S", "default",
+            {"contact": "resources/SoftContactDrainage.fmu",
+             "spring": "resources/CantileverSpring.fmu"}, {},
+            [("contact", "hydrodynamic_force", "spring", "hydrodynamic_force")],
+            {"contact": {}, "spring": params}, 0.0, 1.0, None)
+
+    assert thresholds(desc(150e-6)) == [Threshold("contact.hydrodynamic_force", 150e-6)]
+    assert thresholds(desc(NEVER)) == [] and thresholds(desc(None)) == []
