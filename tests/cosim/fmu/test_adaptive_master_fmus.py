@@ -66,3 +66,28 @@ def test_constant_velocity_is_as_exact_as_jacobi(fmus):
     diff = max(max_rel_diff(res["drainage." + n], ref[n]) for n in DRAINAGE_OUTPUTS)
     assert diff <= 1e-9, diff
     assert stats.get("rejected", 0) == 0 and not stats.get("event_trials")
+
+
+def test_sphere_inertia_is_newtons_second_law_and_rolls_back(slave):
+    """SphereInertia with the force held: U = U0 + (F_a - F) t / m and X = U0 t + (F_a - F)
+    t^2 / (2 m), exact up to rounding; a saved state replays bit for bit; a bad mass is named."""
+    m, u0, fa, f = 0.5, 2e-3, 0.1, 0.3
+    s = slave("SphereInertia").start({"mass": m, "initial_velocity": u0, "applied_force": fa})
+    s.set(hydrodynamic_force=f)
+    t, h = 0.0, 1e-3
+    for _ in range(10):
+        s.fmu.doStep(t, h)
+        t += h
+    a = (fa - f) / m
+    assert abs(s.get("velocity") - (u0 + a * t)) <= 1e-15
+    assert abs(s.get("displacement") - (u0 * t + 0.5 * a * t * t)) <= 1e-17
+    state = s.fmu.getFMUState()
+    s.fmu.doStep(t, h)
+    after = (s.get("velocity"), s.get("displacement"))
+    s.fmu.setFMUState(state)
+    s.fmu.doStep(t, h)
+    assert (s.get("velocity"), s.get("displacement")) == after
+    s.fmu.freeFMUState(state)
+    bad = slave("SphereInertia", "bad")
+    assert bad.start_status({"mass": 0.0}) == 4  # fmi2Fatal
+    assert any("mass = 0.0 kg is invalid" in e for e in bad.errors())
