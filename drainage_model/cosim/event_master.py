@@ -94,7 +94,8 @@ class AdaptiveMaster(CouplingMaster):
                  *, tolerance: float = 1e-4, events: Iterable[Threshold] = (),
                  event_tolerance: float | None = None, min_step: float | None = None,
                  error_estimate: str = "extrapolation", hold: str = "extrapolated",
-                 controlled: Iterable[str] | None = None, debug_logging: bool = True):
+                 controlled: Iterable[str] | None = None, iterate: bool = False,
+                 debug_logging: bool = True):
         super().__init__(components, connections, debug_logging=debug_logging)
         if not (tolerance > 0.0 and math.isfinite(tolerance)):
             raise ValueError(f"tolerance = {tolerance!r} must be > 0 and finite")
@@ -107,6 +108,7 @@ class AdaptiveMaster(CouplingMaster):
         if hold not in HOLDS:
             raise ValueError(f"hold = {hold!r} must be one of {', '.join(HOLDS)}")
         self.hold = hold
+        self.iterate = bool(iterate)
         self.tolerance = float(tolerance)
         self.thresholds = list(events)
         self.event_tolerance = event_tolerance
@@ -246,6 +248,50 @@ class AdaptiveMaster(CouplingMaster):
         self.stats["event_trials"] = self.stats.get("event_trials", 0) + trials
         return best
 
+    # -- iterated (implicit) steps --------------------------------------------------------------
+
+    def _iterate_hold(self, t: float, s: float, saved, u0, slopes, u1):
+        """Iterate the held values ``w`` of the controlled inputs to the trapezoidal condition
+        ``w = (u(t) + u(t + s; w)) / 2`` (stable for stiff loops through states, second order):
+        Newton with the Jacobian ``du(t + s)/dw`` from perturbed steps from the saved state,
+        a fixed-point update when Newton does not reduce the residual. Returns the settled
+        inputs at ``t + s`` of the last step taken (which used the final ``w``)."""
+        keys = self._controlled
+        scale = np.array([max(self._scale[k], abs(float(u0[k])), 1e-300) for k in keys])
+        a = np.array([float(u0[k]) for k in keys])
+        w = a + 0.5 * s * np.array([slopes[k] for k in keys])
+
+        def run(values: np.ndarray):
+            self._restore(saved, t, u0)
+            self._write({k: float(v) for k, v in zip(keys, values, strict=True)})
+            self._step_all(t, s)
+            u = self._settle()
+            return u, np.array([float(u[k]) for k in keys])
+
+        end = np.array([float(u1[k]) for k in keys])
+        for _ in range(8):
+            residual = (w - 0.5 * (a + end)) / scale
+            if np.max(np.abs(residual)) <= min(0.1 * self.tolerance, 1e-9):
+                return u1
+            self.stats["step_iterations"] = self.stats.get("step_iterations", 0) + 1
+            jac = np.empty((len(keys), len(keys)))
+            for j in range(len(keys)):
+                delta = 1e-6 * scale[j]
+                probe = w.copy()
+                probe[j] += delta
+                jac[:, j] = (run(probe)[1] - end) / delta
+            try:
+                w_new = w - np.linalg.solve(np.eye(len(keys)) - 0.5 * jac,
+                                            w - 0.5 * (a + end))
+            except np.linalg.LinAlgError:
+                w_new = 0.5 * (a + end)
+            u_new, end_new = run(w_new)
+            if np.max(np.abs((w_new - 0.5 * (a + end_new)) / scale)) >= np.max(np.abs(residual)):
+                w_new = 0.5 * (a + end)  # fixed point
+                u_new, end_new = run(w_new)
+            w, u1, end = w_new, u_new, end_new
+        return u1
+
     # -- one internal step ----------------------------------------------------------------------
 
     def _slopes(self, t: float, u0) -> dict[tuple[str, str], float]:
@@ -317,6 +363,8 @@ class AdaptiveMaster(CouplingMaster):
                 self.events.append(self.time)
                 self._history = None  # no slope across an event
                 return b, h
+            if self.iterate and self._controlled and err is None:
+                u1 = self._iterate_hold(t, s, saved, u0, slopes, u1)
             if err is None:
                 err = self._error(u0, u1, slopes, s)
             order = 2.0 if any(slopes.values()) else 1.0

@@ -271,3 +271,23 @@ def test_ssp_systems_give_the_spring_set_point_as_threshold():
 
     assert thresholds(desc(150e-6)) == [Threshold("contact.hydrodynamic_force", 150e-6)]
     assert thresholds(desc(NEVER)) == [] and thresholds(desc(None)) == []
+
+
+def test_iterated_steps_keep_a_stiffly_coupled_oscillator_bounded():
+    """Split spring-mass at omega h = 1 and 2 with the step forced (no error control): the
+    explicit (extrapolated) hold is unstable (amplitude grows more than 100-fold within
+    30 s), the iterated hold w = (F(t) + F(t + h; w)) / 2 -- Newton on the Jacobian from
+    perturbed steps from the saved state -- is the trapezoidal rule on a linear system, which
+    keeps the energy: the amplitude stays x0 (to 1e-6; the Newton tolerance is 1e-9 relative)."""
+    for h in (0.5, 1.0):
+        amplitude = {}
+        for iterate in (False, True):
+            comps = [Component("mass", Mass), Component("spring", Spring)]
+            with AdaptiveMaster(comps, SPRING_MASS, tolerance=1e3, min_step=h,
+                                iterate=iterate) as m:
+                res = m.run(30.0, h)
+                stats = dict(m.stats)
+            amplitude[iterate] = float(np.max(np.abs(res["mass.x"])))
+        assert amplitude[False] > 100 * X0
+        assert abs(amplitude[True] - X0) <= 1e-6 * X0
+        assert stats["step_iterations"] >= 1
