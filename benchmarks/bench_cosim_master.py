@@ -221,6 +221,8 @@ def run_ecco(scene: Scene, h: float, tol: float) -> dict:
 
 
 def run_one(scene: Scene, master: str, h: float, tol: float | None) -> dict:
+    """One run of ``master`` ("jacobi", "adaptive" or "iterated": adaptive with
+    ``iterate=True``) at communication step ``h`` and tolerance ``tol``."""
     record = ["drainage." + n for n in COMPARED]
     t0 = time.perf_counter()
     if master == "jacobi":
@@ -229,7 +231,7 @@ def run_one(scene: Scene, master: str, h: float, tol: float | None) -> dict:
         stats = {}
     else:
         with AdaptiveMaster(scene.components(), scene.connections(), tolerance=tol,
-                            events=scene.events()) as m:
+                            events=scene.events(), iterate=master == "iterated") as m:
             result = m.run(scene.stop, h, record=record)
             stats = dict(m.stats)
     wall = time.perf_counter() - t0
@@ -249,6 +251,7 @@ PLAN = {
                        "adaptive": ((1.0, 1e-3), (0.5, 1e-3), (0.1, 1e-4))},
     "bounce": {"jacobi": (1e-3, 5e-4, 2.5e-4, 1e-4),
                "adaptive": ((1e-3, 3e-2), (1e-3, 1e-2), (1e-3, 3e-3)),
+               "iterated": ((1e-3, 1e-1), (1e-3, 3e-2)),
                "ecco": ((1e-3, 1e-7), (1e-3, 1e-8), (1e-3, 1e-9))},
 }
 QUICK = {
@@ -299,7 +302,13 @@ steps that it can undo (`fmi2GetFMUstate`/`fmi2SetFMUstate`):
   "doubling"` compares one step with two half steps instead (three times the work).
   Error-controlled are the Real inputs that act through a state of their unit: an input that
   every output of its unit depends on directly (the spring's force) is exact at the points
-  after the interface is settled. `controlled=` overrides the choice.
+  after the interface is settled. `controlled=` overrides the choice;
+- `iterate=True` (master "iterated" below): for loops through states (the sphere's inertia
+  and the film force), each step's held values `w` are iterated to the trapezoidal condition
+  `w = (u(t) + u(t + s; w)) / 2` by Newton with the Jacobian from perturbed steps from the
+  saved state (one extra step per controlled input), falling back to a fixed-point update;
+  stable where the explicit hold is not (a split oscillator at omega h = 2 keeps its
+  amplitude), at several steps' cost per step.
 
 From the command line: `drainage cosim SYSTEM.ssp --master adaptive [--tolerance 1e-4]`
 (`--master jacobi` for the fixed-step loop); a CantileverSpring's finite `stop_force` becomes
@@ -312,14 +321,18 @@ the threshold on the force it receives.
 | communication step | fixed | internal steps between fixed output points |
 | feedthrough chains | one step of lag per link | settled at each point |
 | algebraic loops | not iterated | fixed point, Newton (finite differences) |
+| loops through states | explicit | explicit, or iterated steps (`iterate=True`) |
 | events inside a step | seen at the next point | located by rollback to `event_tolerance` |
 | coupling error control | none | embedded extrapolation or step doubling |
 | FMU capabilities needed | doStep | doStep, get/set FMU state |
 
-Not done: implicit (iterated) macro steps for stiff loops through states (the bounce below is
-coupled explicitly, with the error control choosing the steps), input derivatives
-(`fmi2SetRealInputDerivatives`: pythonfmu does not provide `canInterpolateInputs`), and FMI 3.0
-(the FMUs are FMI 2.0).
+Not done: input derivatives (`fmi2SetRealInputDerivatives`: pythonfmu does not provide
+`canInterpolateInputs`, so the extrapolated hold is a constant per step), and FMI 3.0 (the
+FMUs and both masters are FMI 2.0 only; FMI 3.0 FMUs with pythonfmu3 were not built).
+
+Which master by default: `drainage cosim` keeps `--engine libcosim` (fixed-step Jacobi) as the
+default, since the adaptive master is not better on every scene: with a constant input both
+are exact and the adaptive one costs more (state saves at every step).
 
 ## libcosim's ECCO
 
@@ -404,6 +417,8 @@ def main(argv=None) -> int:
                 rows.append(run_one(scene, "jacobi", h, None))
             for h, tol in plan[name]["adaptive"]:
                 rows.append(run_one(scene, "adaptive", h, tol))
+            for h, tol in plan[name].get("iterated", ()):
+                rows.append(run_one(scene, "iterated", h, tol))
             if plan[name].get("ecco") and importlib.util.find_spec("libcosimpy") is not None:
                 for h, tol in plan[name]["ecco"]:
                     rows.append(run_ecco(scene, h, tol))

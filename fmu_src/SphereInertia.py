@@ -45,8 +45,10 @@ class SphereInertia(GuardedSlave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=0.06,
-                                                    step_size=1e-4)
+        # the same default experiment as the other FMUs it is combined with (a bounce takes
+        # tens of milliseconds: masters set their own stop time and step)
+        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=120.0,
+                                                    step_size=0.5)
         self._u = 0.0
         self._x = 0.0
         self.add_parameter("mass", "Real", 0.513, "mass m of the sphere", unit="kg", min=0.0)

@@ -569,7 +569,7 @@ JACOBI_RUNS = 5  # CI time; 200 runs were measured by hand (README, "Using the F
 def test_jacobi_script_exits_cleanly(fmus, tmp_path):
     """Three FMU2Slave instances, 20 Jacobi steps, terminate + freeInstance, normal exit (no
     os._exit): exit code 0 and every line printed, run JACOBI_RUNS times."""
-    paths = [fmus[n] for n in FMU_NAMES]
+    paths = [fmus[n] for n in ("SoftContactDrainage", "DriveMotor", "CantileverSpring")]
     for run in range(JACOBI_RUNS):
         proc = _run_script(tmp_path, _EXIT_REPORTER + _JACOBI_SCRIPT, *paths)
         assert proc.returncode == 0, (run, proc.returncode, proc.stderr[-2000:])
