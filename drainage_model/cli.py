@@ -12,7 +12,9 @@ Commands:
 * ``drainage build-ssp [--output DIR] [--fmu-dir DIR]``: pack the SSP systems
   (:mod:`drainage_model.cosim.ssp_build`).
 * ``drainage cosim SYSTEM.ssp --engine libcosim|fmpy|omsimulator --step 0.1s
-  [--parameter-set NAME] [--output DIR]``: run an SSP system (:mod:`drainage_model.cosim.ssp_run`).
+  [--parameter-set NAME] [--output DIR]``: run an SSP system (:mod:`drainage_model.cosim.ssp_run`);
+  ``--master jacobi|adaptive [--tolerance TOL]`` runs it on the package's own masters instead
+  (:mod:`drainage_model.cosim.ssp_master`).
 
 Exit status: 0 on success, 2 for invalid input (bad parameter, malformed scenario file,
 unreadable file or unwritable output: one line ``drainage: error: <message>`` on stderr, no
