@@ -373,7 +373,7 @@ gap and the hydrodynamic force. Internal steps: accepted steps of the adaptive m
 {ratio}
 
 Reproduce: `python benchmarks/bench_cosim_master.py --output docs/cosim/masters.md` (about
-5 minutes here; `--quick` for a smoke run).
+7 minutes on the shared machine; `--quick` for a smoke run).
 """
 
 
