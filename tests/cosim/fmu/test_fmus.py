@@ -32,6 +32,7 @@ from fmu_helpers import (
     max_rel_diff,
 )
 
+from drainage_model.cosim.direct_reference import constant_force_reference
 from drainage_model.cosim.fmi_master import Component, JacobiMaster, communication_points
 from drainage_model.cosim.fmi_support import DRAINAGE_PARAMETER_SECTIONS, NEVER
 from drainage_model.cosim.fmu_build import FMU_NAMES
@@ -200,34 +201,7 @@ def test_coupled_constant_velocity(fmus):
 def _reference_constant_force(grid: np.ndarray) -> tuple[float, dict[str, np.ndarray]]:
     """Direct solver: motor stops exactly when F crosses ``STOP_FORCE`` (time by bisection on
     the saved solver state); outputs at the communication points ``grid``."""
-    ref = DirectDrainage(drainage_values(COARSE))
-    solver = ref.solver
-    rows = [ref.outputs()]
-    k = 0
-    while True:
-        state = solver.get_state()
-        solver.advance_to(float(grid[k + 1]))
-        if solver.outputs().hydrodynamic_force >= STOP_FORCE:
-            break
-        rows.append(ref.outputs())
-        k += 1
-    lo, hi = float(grid[k]), float(grid[k + 1])
-    while hi - lo > 1e-9:
-        mid = 0.5 * (lo + hi)
-        solver.set_state(state)
-        solver.advance_to(mid)
-        if solver.outputs().hydrodynamic_force >= STOP_FORCE:
-            hi = mid
-        else:
-            lo = mid
-    t_star = hi
-    solver.set_state(state)
-    solver.advance_to(t_star)
-    solver.set_motor_stop(True)
-    for t in grid[k + 1:]:
-        solver.advance_to(float(t))
-        rows.append(ref.outputs())
-    return t_star, {n: np.array([r[n] for r in rows]) for n in DRAINAGE_OUTPUTS}
+    return constant_force_reference(drainage_values(COARSE), grid, STOP_FORCE, DRAINAGE_OUTPUTS)
 
 
 def test_coupled_constant_force_lag(fmus):
@@ -595,7 +569,7 @@ JACOBI_RUNS = 5  # CI time; 200 runs were measured by hand (README, "Using the F
 def test_jacobi_script_exits_cleanly(fmus, tmp_path):
     """Three FMU2Slave instances, 20 Jacobi steps, terminate + freeInstance, normal exit (no
     os._exit): exit code 0 and every line printed, run JACOBI_RUNS times."""
-    paths = [fmus[n] for n in FMU_NAMES]
+    paths = [fmus[n] for n in ("SoftContactDrainage", "DriveMotor", "CantileverSpring")]
     for run in range(JACOBI_RUNS):
         proc = _run_script(tmp_path, _EXIT_REPORTER + _JACOBI_SCRIPT, *paths)
         assert proc.returncode == 0, (run, proc.returncode, proc.stderr[-2000:])
@@ -719,3 +693,34 @@ def test_accuracy_driven_fmu_equals_the_direct_solver_and_rolls_back(slave):
     assert gaps == [float(g) for g in ref["central_gap"][1:]]  # bit for bit
     assert plan.grid.n_nodes < 200 and plan.origin == "accuracy"
     assert not s.errors()
+
+
+_SEQUENCE_SCRIPT = """
+import os, sys
+import fmpy
+
+paths = {os.path.splitext(os.path.basename(p))[0]: p for p in sys.argv[2:]}
+start = {"SoftContactDrainage": {"numerics.radial_nodes": 40}}
+for name in sys.argv[1].split(","):
+    try:
+        rows = fmpy.simulate_fmu(paths[name], stop_time=1.0, output_interval=0.5,
+                                 start_values=start.get(name, {}))
+        print(name, "rows", len(rows), flush=True)
+    except Exception as exc:
+        print(name, "FAILED", type(exc).__name__, exc, flush=True)
+"""
+
+
+@pytest.mark.parametrize("order", [
+    "SoftContactDrainage,DriveMotor,SoftContactDrainage,CantileverSpring,SoftContactDrainage",
+    "SoftContactDrainage,SoftContactDrainage,DriveMotor,DriveMotor,CantileverSpring,DriveMotor",
+])
+def test_any_sequence_of_fmus_in_one_process(fmus, tmp_path, order):
+    """fmpy extracts each FMU anew and deletes the folder after simulate_fmu, and pythonfmu
+    keeps the slave script of a model identifier imported: every instantiation must run the
+    script of its own folder, not a cached one whose drainage_model copy is gone (which failed
+    for a drainage FMU seen before another FMU: "Failed to instantiate model")."""
+    proc = _run_script(tmp_path, _SEQUENCE_SCRIPT, order, *(fmus[n] for n in FMU_NAMES))
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert proc.stdout.splitlines() == [f"{name} rows 3" for name in order.split(",")], (
+        proc.stdout, proc.stderr[-2000:])
