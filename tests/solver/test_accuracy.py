@@ -229,3 +229,24 @@ def test_an_estimate_that_compared_nothing_is_not_met():
                               r_coarse=r[::2], atol=1e-12, accuracy=1e-10)
     assert est.samples == 0 and not est.compared
     assert est.profile <= 1e-10 and not est.met
+
+
+def test_the_step_sampler_keeps_a_bounded_even_share_of_the_steps():
+    """At most 2 x keep states, every stride-th step (the stride doubling), the calls passed
+    on to the progress callback."""
+    from types import SimpleNamespace
+
+    from drainage_model.solver.protocol_run import _StepSampler
+
+    sol = SimpleNamespace(t=0.0, state_vector=np.zeros(1))
+    calls = []
+    sampler = _StepSampler(sol, 4, lambda t, t_end: calls.append(t))
+    for k in range(100):
+        sol.t = float(k)
+        sampler(sol.t, 100.0)
+    times = [t for t, _ in sampler.samples]
+    assert len(calls) == 100
+    assert 4 <= len(times) < 8
+    steps = np.diff(times)
+    assert np.all(steps == steps[0])  # evenly spread over the step sequence
+    assert times[0] == 0.0 and times[-1] >= 100 - steps[0]
