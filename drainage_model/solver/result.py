@@ -241,8 +241,8 @@ class Result:
         explicit = getattr(getattr(self.scenario, "numerics", None), "radial_nodes", None)
         fix = ("remove numerics.radial_nodes (the grid is then chosen from the accuracy) or "
                "raise it" if explicit is not None else
-               "loosen numerics.accuracy, shorten protocol.end_time or a fast approach, or "
-               "check that the scenario is in the model's range (h << R, a film that drains)")
+               "loosen numerics.accuracy or shorten protocol.end_time, and check that the "
+               "scenario stays in the model's range (h << R, a film that drains)")
         return (f"numerics.accuracy = {asked} NOT met: estimated profile error {got} in the "
                 f"contact zone{how}; {fix}{tail}")
 
