@@ -414,6 +414,11 @@ def cmd_run(args: argparse.Namespace) -> int:
                                                             on_accuracy_miss="error"))
     out = OutputDir(args.output)
     out.check()  # fail before a long run, not after; create the directory only to write
+    from .solver.forecast import output_warning
+
+    too_many_rows = output_warning(scenario)
+    if too_many_rows:
+        warnings.warn(RunWarning(too_many_rows), stacklevel=1)
     import importlib
 
     from .solver.stepper import DrainageSolverError

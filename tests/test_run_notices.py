@@ -15,6 +15,7 @@ from drainage_model.scenario.errors import ParameterError
 from drainage_model.scenario.parameters import Numerics, Scenario
 from drainage_model.solver.forecast import Forecast, forecast_run, output_rows
 from drainage_model.solver.numerics_plan import plan_numerics
+from drainage_model.solver.result import output_times
 from drainage_model.solver.simulation import AccuracyNotMetError, simulate
 from drainage_model.solver.stepper import DrainageSolver
 
@@ -108,13 +109,42 @@ def test_the_output_size_is_forecast_and_guarded():
     s = Scenario.default()
     tiny = dc.replace(s, protocol=dc.replace(s.protocol, output_interval=1e-6),
                       numerics=dc.replace(s.numerics, radial_nodes=101))
-    assert output_rows(tiny) == pytest.approx(1.2e8, rel=1e-6)
+    assert output_rows(tiny) == 120_000_001  # k = 0 ... 1.2e8
+    assert output_rows(s) == len(output_times(s.protocol.end_time, s.protocol.output_interval))
     plan = plan_numerics(tiny, DrainageSolver)  # explicit grid: no pilot
     f = forecast_run(tiny, plan, lu_time=0.0)
     assert f.rows == output_rows(tiny) and f.memory > 1e10 and f.is_long()
     assert "raise protocol.output_interval" in f.message(tiny)
     normal = forecast_run(dc.replace(tiny, protocol=s.protocol), plan, lu_time=0.0)
     assert not normal.is_long()
+
+
+def test_too_many_output_rows_are_a_warning_before_the_run(tmp_path, capsys, monkeypatch):
+    """Any path (here the rigid wall's ODE), also with --quiet: one warning line before the
+    run starts (the run itself is stubbed: it would take the memory)."""
+    import sys
+    import types
+
+    from drainage_model.solver.forecast import output_warning
+
+    path = tmp_path / "fine.toml"
+    path.write_text('[coating]\nmodel = "rigid"\n[protocol]\noutput_interval = "1 us"\n'
+                    "profile_times = []\n")
+    started = []
+    stub = types.ModuleType("drainage_model.solver.simulation")
+
+    def simulate(scenario, *, progress=None):
+        started.append(capsys.readouterr().err)  # what was said before the run
+        raise KeyboardInterrupt
+
+    stub.simulate = simulate
+    monkeypatch.setitem(sys.modules, "drainage_model.solver.simulation", stub)
+    assert cli.main(["run", "-q", str(path)]) == cli.EXIT_INTERRUPTED
+    (line,) = started[0].splitlines()
+    assert line.startswith("drainage: warning: protocol.output_interval = 1e-06 s: "
+                           "120000001 output rows")
+    assert line.endswith("raise protocol.output_interval")
+    assert output_warning(Scenario.default()) is None
 
 
 def test_simulate_tells_a_progress_object_the_forecast_before_the_run():

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Forecast", "forecast_run", "lu_seconds", "output_rows"]
+__all__ = ["Forecast", "forecast_run", "lu_seconds", "output_rows", "output_warning"]
 
 #: Per-step cost besides the LU events (s): Python overhead and the N^2 work of a step.
 STEP_OVERHEAD = 1.4e-3
@@ -123,9 +123,33 @@ def lu_seconds(nodes: int) -> float:
 
 
 def output_rows(scenario) -> int:
-    """Rows of the time series: one per output time (``end_time / output_interval + 1``)."""
+    """Rows of the time series: one per output time, as
+    :func:`~drainage_model.solver.result.output_times` makes them (without the array)."""
     pr = scenario.protocol
-    return int(math.floor(pr.end_time / pr.output_interval * (1 + 1e-12))) + 2
+    n = int(math.floor(pr.end_time / pr.output_interval * (1 + 1e-12)))
+    return n + 1 + int(pr.end_time - n * pr.output_interval > 1e-9 * pr.output_interval)
+
+
+#: Output rows above which a run is warned about before it starts (:func:`output_warning`).
+MAX_QUIET_ROWS = 1_000_000
+#: Characters per value in the time-series CSV (``%.10g`` and a separator, about).
+CSV_BYTES_PER_VALUE = 18
+
+
+def output_warning(scenario) -> str | None:
+    """One line when the time series would have more than MAX_QUIET_ROWS rows (the output
+    interval far below the run's time scale), else None: the rows, columns and CSV size."""
+    rows = output_rows(scenario)
+    if rows <= MAX_QUIET_ROWS:
+        return None
+    from ..scenario.units import format_quantity
+
+    pr = scenario.protocol
+    columns = 9
+    return (f"protocol.output_interval = {pr.output_interval:g} s: {rows} "
+            f"output rows x {columns}+ columns over {format_quantity(pr.end_time, 's')} "
+            f"(~{_bytes(rows * columns * CSV_BYTES_PER_VALUE)} as CSV, the states of every "
+            "row in memory during the run); raise protocol.output_interval")
 
 
 def forecast_run(scenario, plan, *, companion: bool = True, lu_time: float | None = None,
