@@ -40,14 +40,10 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     t_out = output_times(pr.end_time, pr.output_interval)
     t_prof = np.asarray(sorted(pr.profile_times), dtype=float)
     t_all = np.union1d(t_out, t_prof)
-    t_samples = np.empty(0)
-    if keep_gaps and sample_times is not None:
-        t_samples = np.asarray(sample_times, dtype=float)
-        t_samples = t_samples[(t_samples >= 0.0) & (t_samples <= pr.end_time)]
-        t_all = np.union1d(t_all, t_samples)
+    t_samples = _sample_times(sample_times if keep_gaps else None, pr.end_time)
+    t_all = np.union1d(t_all, t_samples)
     steps = _StepSampler(sol, sample_steps, progress) if keep_gaps and sample_steps else None
-    if steps is not None:
-        progress = steps
+    progress = steps or progress
     breaks = [pr.end_time]
     stop_t = pr.motor_stop_time
     # a motor program (segments or a recorded trajectory): its breakpoints are
@@ -150,13 +146,11 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
     stats["radial_nodes"] = sol.grid.n_nodes
     extra = {}
     if keep_gaps:
-        if steps is not None:
-            for t, p in steps.samples:
-                gap_t.append(t)
-                gaps.append(sol.gap(t, p, xm(t)))
+        for t, p in steps.samples if steps is not None else ():
+            gap_t.append(t)
+            gaps.append(sol.gap(t, p, xm(t)))
         gap_t, first = np.unique(np.asarray(gap_t, dtype=float), return_index=True)
-        extra["gap_times"] = gap_t
-        extra["gaps"] = np.asarray(gaps)[first].reshape(gap_t.size, -1)
+        extra.update(gap_times=gap_t, gaps=np.asarray(gaps)[first].reshape(gap_t.size, -1))
     return Result(scenario=scenario, time=np.asarray(out_t),
                   **{k: np.asarray(v) for k, v in cols.items()}, profiles=profiles,
                   shape_class=final.shape_class, dimple_radii=final.dimple_radii,
@@ -164,6 +158,14 @@ def run_protocol(scenario, sol, *, wall0: float, setup_time: float,
                   secondary_radius=final.secondary_radius,
                   series={k: np.asarray(v, dtype=float) for k, v in series.items()},
                   rebound=sol.rebound.result() if free else None)
+
+
+def _sample_times(sample_times, end_time: float) -> np.ndarray:
+    """The given sample times within ``[0, end_time]`` (none: an empty array)."""
+    if sample_times is None:
+        return np.empty(0)
+    t = np.asarray(sample_times, dtype=float)
+    return t[(t >= 0.0) & (t <= end_time)]
 
 
 class _StepSampler:
