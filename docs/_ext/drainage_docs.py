@@ -93,7 +93,7 @@ class ScenarioKeys(SphinxDirective):
                          _valid_range(spec), band, spec.description])
         if not rows:
             raise self.error(f"no scenario keys in section {section!r}")
-        rst = _table(["key", "SI unit", "default", "valid", "plausible (bare numbers)",
+        rst = _table(["key", "SI unit", "default", "valid", "plausible",
                       "meaning"], rows)
         container = nodes.container()
         self.state.nested_parse(StringList(rst), self.content_offset, container)
