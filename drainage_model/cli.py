@@ -513,10 +513,11 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
-    """``drainage build-fmus``: build the three FMI 2.0 co-simulation FMUs with pythonfmu."""
+    """``drainage build-fmus``: build the co-simulation FMUs (FMI 2.0 with pythonfmu, or FMI
+    3.0 with pythonfmu3 for ``--fmi-version 3``)."""
     from .cosim.fmu_build import build_fmus
 
-    paths = build_fmus(args.output)
+    paths = build_fmus(args.output, fmi_version=args.fmi_version)
     if not args.quiet:
         for path in paths:
             print(f"wrote {path}")
@@ -988,6 +989,10 @@ def build_parser() -> argparse.ArgumentParser:
     fmus.add_argument("-o", "--output", metavar="DIR", default="build/fmu",
                       help="output folder (default: build/fmu)")
     fmus.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    fmus.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                      help="FMI version: 2 (pythonfmu, default) or 3 (pythonfmu3: "
+                           "SoftContactDrainage with profile arrays, DriveMotor, "
+                           "CantileverSpring)")
     fmus.set_defaults(func=cmd_build_fmus)
 
     exa = sub.add_parser("examples", help="list or copy the shipped example scenario files",

@@ -68,23 +68,33 @@ early, from a Python ``atexit`` hook (Linux; a no-op elsewhere).
 
 from __future__ import annotations
 
-import atexit
-import ctypes
-import glob
 import math
-import os
-import sys
-import threading
 import traceback
-import urllib.parse
 from abc import abstractmethod
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable
 from typing import Any
 
 from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 from .fmu_interface import UNIT_DEFINITIONS, IntegerVariable, RealVariable, SlaveInterfaceMixin
+from .fmu_parameters import (  # noqa: F401 (re-exported: the FMU scripts import them here)
+    DRAINAGE_PARAMETER_SECTIONS,
+    NEVER,
+    drainage_parameters,
+    drainage_scenario,
+)
+from .fmu_process import (  # noqa: F401 (re-exported)
+    _EXIT_GUARDED,
+    _EXIT_RELEASED,
+    _FATAL_KEEPALIVE,
+    _donate_references,
+    _print_error,
+    _release_pythonfmu_state,
+    _resources_path,
+    forget_slave_script,
+    guard_pythonfmu_exit,
+)
 from .fmu_state import STATE_FORMAT, SlaveStateMixin, decode_state, encode_state
 
 __all__ = [
@@ -100,9 +110,6 @@ __all__ = [
     "guard_pythonfmu_exit",
 ]
 
-#: Sentinel for "never" (stop time, stop force). A finite number validates everywhere and
-#: survives every master and SSP parameter file; an XML ``INF`` does not.
-NEVER = 1e300
 
 
 
@@ -115,158 +122,6 @@ class FmuFatalError(RuntimeError):
     pythonfmu 0.7.0 it is the only status other than ``fmi2OK`` that a callback can produce
     outside ``fmi2DoStep``, and the only one ``fmpy.simulate_fmu`` does not take for a normal
     end (see the module docstring)."""
-
-
-#: Fallback of :func:`_donate_references` when the C API is not reachable through ctypes:
-#: plain references, never released (see there for the residual risk).
-_FATAL_KEEPALIVE: list[tuple[Any, ...]] = []
-
-
-def _donate_references(objects: Iterable[Any]) -> None:
-    """Give pythonfmu one extra reference to each of ``objects`` (instance, log queue, class).
-
-    pythonfmu 0.7.0 (``PySlaveInstance::handle_py_exception`` -> ``cleanPyObject``) drops its
-    references to the instance, its class and its log queue when a callback raises, but keeps
-    the pointers: later calls (``fmi2Terminate``, ``fmi2GetReal``) use them, and
-    ``fmi2FreeInstance`` drops them a second time. One donated reference per exception makes
-    the counts balance: the objects stay alive until ``fmi2FreeInstance`` and are freed
-    there, as without an error; an instance that is never freed leaks, as it would anyway.
-    ``Py_IncRef`` rather than a Python container: a container's reference is released again
-    at interpreter shutdown, after ``fmi2FreeInstance`` already freed the object (valgrind:
-    invalid reads in the garbage collector and in ``list_dealloc``). The container
-    (``_FATAL_KEEPALIVE``) is only the fallback for a process whose C API ctypes cannot reach.
-    """
-    objects = tuple(objects)
-    try:
-        incref = ctypes.pythonapi.Py_IncRef
-        incref.argtypes = [ctypes.py_object]
-        incref.restype = None
-        for obj in objects:
-            incref(obj)
-    except Exception:  # no C API symbols in the process: keep them alive instead
-        _FATAL_KEEPALIVE.append(objects)
-
-
-def _print_error(text: str) -> None:
-    """``text`` on ``sys.stderr``, flushed; never raises (pythonfmu 0.7.0 forwards log
-    messages only with debug logging on, so this is what a user sees by default)."""
-    try:
-        stream = sys.stderr
-        if stream is not None:
-            print(text, file=stream, flush=True)
-    except Exception:
-        pass
-
-
-#: Native FMU libraries whose exit hook is registered: real path -> ctypes handle (the handle
-#: also keeps the library mapped until the hook has run).
-_EXIT_GUARDED: dict[str, ctypes.CDLL] = {}
-#: Libraries whose ``finalizePythonInterpreter`` the exit hook called (real paths; tests).
-_EXIT_RELEASED: list[str] = []
-
-
-def _release_pythonfmu_state(path: str, reset: Callable[[], None]) -> None:
-    """atexit hook: release pythonfmu's global ``PyState`` of library ``path`` (see
-    :func:`guard_pythonfmu_exit`). Only in the main thread (thread id = process id), i.e.
-    when the host itself runs the interpreter: when pythonfmu started Python (a non-Python
-    importer), ``Py_Finalize`` and hence this hook run in pythonfmu's worker thread from
-    inside ``~PyState``, and resetting the pointer there would destroy it re-entrantly."""
-    try:
-        if threading.get_native_id() != os.getpid():
-            return
-        reset()
-        _EXIT_RELEASED.append(path)
-    except Exception:
-        pass
-
-
-def _resources_path(resources: str) -> str:
-    """pythonfmu's ``resources`` argument as a file system path (pythonfmu strips a
-    ``file://`` prefix and decodes ``%20`` only; other URI forms are decoded here)."""
-    if resources.startswith("file:"):
-        parsed = urllib.parse.urlparse(resources)
-        return urllib.parse.unquote(parsed.path)
-    return resources
-
-
-def guard_pythonfmu_exit(resources: str | None, model_identifier: str) -> bool:
-    """Avoid the abort at process exit of pythonfmu 0.7.0's native library (Linux).
-
-    ``PySlaveInstance.cpp`` keeps its interpreter guard in a global
-    ``std::shared_ptr<PyState> pyState``. At ``exit()`` the C++ static destructor of that
-    ``shared_ptr`` runs first (``__cxa_atexit``) and frees the ``PyState`` block (128 bytes);
-    then ``_dl_fini`` runs the library's ``__attribute__((destructor)) onLibraryUnload()`` ->
-    ``finalizePythonInterpreter()`` -> ``pyState = nullptr`` on the destroyed ``shared_ptr``,
-    which releases the freed block a second time (valgrind: invalid read in
-    ``finalizePythonInterpreter`` from ``_dl_fini``). Depending on the heap this corrupts
-    glibc's free lists ("corrupted double-linked list", exit code 134) in a fraction of the
-    runs of every process that instantiated such an FMU, whatever the master does.
-
-    The fix registers a Python ``atexit`` hook that calls the library's exported
-    ``finalizePythonInterpreter()`` once, during ``Py_FinalizeEx`` and so before any C exit
-    handler: the ``PyState`` is released while the ``shared_ptr`` is alive and leaves it
-    empty, and both exit-time destructors become no-ops. In a Python host the ``PyState`` owns
-    nothing (the interpreter was running before the FMU), so releasing it early is harmless.
-
-    ``resources`` is the instance's resources location, ``model_identifier`` the library's
-    name. The library is looked up with ``RTLD_NOLOAD`` among the FMU's ``binaries/*/``: only
-    the copy already loaded (the one running this code) is found, nothing is ever loaded (at
-    build time, or for an in-process instance, there is none). The ctypes handle keeps the
-    library mapped until the hook has run, even if the master unloads the FMU.
-
-    Returns True when a hook is (or already was) registered for this library. Never raises.
-    A no-op returning False on other platforms: on Windows pythonfmu resets the pointer from
-    ``DllMain(DLL_PROCESS_DETACH)``, before the CRT destroys the static, and pythonfmu 0.7.0
-    has no macOS build.
-    """
-    try:
-        if not sys.platform.startswith("linux") or not resources:
-            return False
-        fmu_root = os.path.dirname(os.path.normpath(_resources_path(str(resources))))
-        pattern = os.path.join(glob.escape(fmu_root), "binaries", "*", f"{model_identifier}.so")
-        for candidate in sorted(glob.glob(pattern)):
-            path = os.path.realpath(candidate)
-            if path in _EXIT_GUARDED:
-                return True
-            try:
-                lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_NOW)
-                reset = lib.finalizePythonInterpreter
-            except (OSError, AttributeError):  # not loaded here, or not a pythonfmu library
-                continue
-            reset.argtypes = []
-            reset.restype = None
-            _EXIT_GUARDED[path] = lib
-            atexit.register(_release_pythonfmu_state, path, reset)
-            return True
-        return False
-    except Exception:
-        return False
-
-
-def forget_slave_script(cls: type, resources: str | None) -> bool:
-    """Drop the FMU's slave script module (``cls``'s module) from ``sys.modules`` once the
-    instance exists, so that the next instantiation of this model imports the script anew.
-
-    pythonfmu imports the script by module name (``PyImport_ImportModule``) from the FMU's
-    ``resources/``, and fmpy deletes an FMU's extracted folder after ``simulate_fmu``. A cached
-    script would keep a ``drainage_model`` copy whose folder is gone (or one that another FMU
-    replaced), so a later instance fails on its first lazy import ("No module named
-    drainage_model.scenario.toml_io"). Imported anew, the script drops such stale packages
-    itself (the block at its top) and imports the copy of its own folder. Only a script that
-    lives in ``resources`` is dropped (never a module the host imported); returns whether it
-    was. Never raises.
-    """
-    try:
-        module = sys.modules.get(cls.__module__)
-        if module is None or not resources or "." in cls.__module__:
-            return False
-        folder = os.path.dirname(os.path.realpath(getattr(module, "__file__", "") or ""))
-        if folder != os.path.realpath(_resources_path(str(resources))):
-            return False
-        del sys.modules[cls.__module__]
-        return True
-    except Exception:
-        return False
 
 
 # ----------------------------------------------------------------------------------------
@@ -324,6 +179,10 @@ class GuardedSlave(SlaveStateMixin, SlaveInterfaceMixin, Fmi2Slave):
         """pythonfmu's log, with ``%`` escaped: FMI 2.0 importers (fmpy's logger proxy among
         them) treat the message as a printf format string."""
         super().log(str(msg).replace("%", "%%"), status, category)
+
+    def warn(self, message: str) -> None:
+        """Log ``message`` with status warning (the model cores use this in both FMI versions)."""
+        self.log(message, Fmi2Status.warning)
 
     def refuse(self, message: str) -> bool:
         """Log ``message`` with status error without changing the instance; returns False."""
@@ -478,167 +337,3 @@ class GuardedSlave(SlaveStateMixin, SlaveInterfaceMixin, Fmi2Slave):
     @abstractmethod
     def _step(self, t_end: float) -> None:
         """Advance from ``self.time`` to ``t_end`` with the inputs held (raise on failure)."""
-
-
-# ----------------------------------------------------------------------------------------
-# SoftContactDrainage: parameters = the scenario's dotted keys
-# ----------------------------------------------------------------------------------------
-
-#: Scenario tables that become FMU parameters (``protocol`` is the master's job: the motor
-#: velocity and stop arrive as inputs, the output times are the communication points).
-DRAINAGE_PARAMETER_SECTIONS = ("geometry", "coating", "fluid", "apparatus", "surface_forces",
-                               "numerics")
-
-_KIND_TO_FMI = {"quantity": "Real", "number": "Real", "int": "Integer", "choice": "String",
-                "quantity_list": "Real"}
-_UNIT_TO_FMI = {"": "1", "Pa*s": "Pa.s", "mol/m^3": "mol/m3"}
-#: List parameters as FMI array elements (structured names ``name[1]``, ``name[2]``): FMI 2.0
-#: has no array parameters. All elements 0 mean the empty list (no surface potentials: no
-#: double layer, exactly the same as none, since Pi vanishes with either potential).
-_LIST_LENGTHS = {"surface_forces.surface_potentials": 2}
-
-
-def _drainage_bounds() -> dict[str, tuple[float | None, float | None, str]]:
-    from ..scenario.parameters import (
-        MAX_ACCURACY,
-        MAX_RADIAL_NODES,
-        MAX_SURFACE_POTENTIAL,
-        MAX_VALENCE,
-        MIN_ACCURACY,
-    )
-
-    positive = (0.0, None, "")
-    return {
-        "geometry.sphere_radius": positive,
-        "coating.thickness": (0.0, None, "; ignored unless coating.model = 'layered'"),
-        "coating.youngs_modulus": (0.0, None, "; ignored for coating.model = 'rigid'"),
-        "coating.poisson_ratio": (0.0, 0.5, ""),
-        "fluid.viscosity": positive,
-        "fluid.shifted_plane": positive,
-        "fluid.slip_length": positive,
-        "apparatus.spring_constant": positive,
-        "apparatus.initial_gap": (0.0, None, "; at most 0.01 geometry.sphere_radius"),
-        "apparatus.mass": (0.0, None, "; 0 means a massless (quasi-static) sphere"),
-        "surface_forces.retardation_length": positive,
-        "surface_forces.equilibrium_gap": positive,
-        "surface_forces.debye_length": positive,
-        "surface_forces.salt_concentration": positive,
-        "surface_forces.valence": (1, MAX_VALENCE, ""),
-        "surface_forces.temperature": positive,
-        "surface_forces.relative_permittivity": positive,
-        "surface_forces.surface_potentials": (-MAX_SURFACE_POTENTIAL, MAX_SURFACE_POTENTIAL, ""),
-        "numerics.accuracy": (MIN_ACCURACY, MAX_ACCURACY, ""),
-        "numerics.contact_zone_depth": positive,
-        "numerics.rtol": (0.0, 0.1, ""),
-        "numerics.atol": positive,
-        "numerics.radial_nodes": (0, MAX_RADIAL_NODES, ""),
-        "numerics.outer_radius": (0.0, None, ""),
-        "numerics.max_steps": (1, None, "; counted over the whole run"),
-    }
-
-
-#: Optional parameters whose "none" (default / automatic / off) is 0 in the FMU (FMI has no
-#: None).
-_ZERO_MEANS_NONE = {"numerics.outer_radius": 0.0, "numerics.rtol": 0.0,
-                    "numerics.radial_nodes": 0, "apparatus.spring_constant": 0.0,
-                    "surface_forces.retardation_length": 0.0,
-                    "surface_forces.equilibrium_gap": 0.0, "surface_forces.debye_length": 0.0,
-                    "surface_forces.salt_concentration": 0.0}
-
-#: What 0 means for the parameters of :data:`_ZERO_MEANS_NONE` (appended to their errors).
-_ZERO_MEANING = {"numerics.outer_radius": "the default 0.1 geometry.sphere_radius",
-                 "numerics.rtol": "chosen from numerics.accuracy",
-                 "numerics.radial_nodes": "chosen from numerics.accuracy",
-                 "apparatus.spring_constant": "no spring (a free sphere; needs apparatus.mass "
-                                              "> 0 and drive_velocity = 0)",
-                 "surface_forces.retardation_length": "no retardation",
-                 "surface_forces.equilibrium_gap": "no 9-3 regularisation",
-                 "surface_forces.debye_length": "from surface_forces.salt_concentration",
-                 "surface_forces.salt_concentration": "from surface_forces.debye_length"}
-
-_DESCRIPTIONS = {
-    "coating.poisson_ratio": "Poisson ratio nu; ignored for coating.model = 'rigid'",
-    "numerics.outer_radius": "outer radius r_max where p = 0; 0 means the default "
-                             "0.1 geometry.sphere_radius",
-    "numerics.rtol": "relative tolerance of the time stepper (>= 1e-12); 0 means chosen "
-                     "from numerics.accuracy",
-    "numerics.radial_nodes": "number of radial grid nodes (>= 20); 0 means chosen from "
-                             "numerics.accuracy",
-}
-
-
-def drainage_parameters() -> list[dict[str, Any]]:
-    """The SoftContactDrainage parameters, derived from
-    :func:`drainage_model.scenario.toml_io.parameter_specs` (one source of truth): dicts with
-    ``name`` (dotted scenario key), ``kind`` (FMI type), ``start`` (the Fig. 4b default, SI),
-    ``unit``, ``min``, ``max`` and ``description``."""
-    from ..scenario.toml_io import parameter_specs
-
-    bounds = _drainage_bounds()
-    table = []
-    for spec in parameter_specs():
-        if spec.section not in DRAINAGE_PARAMETER_SECTIONS:
-            continue
-        kind = _KIND_TO_FMI[spec.kind]
-        lo, hi, note = bounds.get(spec.name, (None, None, ""))
-        start = spec.default
-        if spec.name in _ZERO_MEANS_NONE and start is None:
-            start = _ZERO_MEANS_NONE[spec.name]
-        description = _DESCRIPTIONS.get(spec.name, spec.description)
-        if spec.name in _ZERO_MEANING and spec.name not in _DESCRIPTIONS:
-            description += f"; 0 means {_ZERO_MEANING[spec.name]}"
-        if spec.choices:
-            description += " (" + " | ".join(spec.choices) + ")"
-        description += note
-        unit = _UNIT_TO_FMI.get(spec.unit, spec.unit) if kind == "Real" else None
-        if spec.name in _LIST_LENGTHS:
-            values = tuple(start or ())
-            for i in range(_LIST_LENGTHS[spec.name]):
-                table.append({"name": f"{spec.name}[{i + 1}]", "kind": kind,
-                              "start": float(values[i]) if i < len(values) else 0.0,
-                              "unit": unit, "min": lo, "max": hi,
-                              "description": f"{description} (element {i + 1}; all 0: none)"})
-            continue
-        table.append({"name": spec.name, "kind": kind, "start": start,
-                      "unit": unit, "min": lo, "max": hi, "description": description})
-    return table
-
-
-def drainage_scenario(values: Mapping[str, Any], drive_velocity: float):
-    """The :class:`~drainage_model.scenario.parameters.Scenario` that SoftContactDrainage builds
-    from its
-    parameter ``values`` (dotted keys, FMU conventions: 0 stands for the scenario's "none" for
-    the parameters of ``_ZERO_MEANS_NONE``) and the initial ``drive_velocity`` input; raises
-    ``ParameterError`` naming the offending parameter, its value and valid range (for those
-    parameters, with what 0 means, since "none" cannot be set in an FMU). The direct-solver
-    references in tests and benchmarks use this too, so
-    that both sides integrate the very same scenario."""
-    from ..scenario.errors import ParameterError
-    from ..scenario.toml_io import scenario_from_flat
-
-    flat = dict(values)
-    for name in _ZERO_MEANS_NONE:
-        if name in flat and flat[name] == 0:
-            flat[name] = None
-    for name, length in _LIST_LENGTHS.items():
-        items = [flat.pop(f"{name}[{i + 1}]", 0.0) for i in range(length)]
-        if any(v != 0 for v in items):
-            flat[name] = tuple(items)
-    flat["protocol.drive_velocity"] = float(drive_velocity)
-    try:
-        return scenario_from_flat(flat)
-    except ParameterError as exc:
-        if exc.name == "protocol.drive_velocity":  # the FMU's input, not a parameter
-            raise exc.renamed("drive_velocity") from None
-        meaning = _ZERO_MEANING.get(exc.name)
-        if meaning is None or type(exc) is not ParameterError:
-            raise
-        # the scenario's "none" is 0 in the FMU: say so, or 0 would look invalid
-        text = str(exc)
-        if " or none)" in text:
-            text = text.replace(" or none)", " or 0)")
-        elif text.endswith(")"):
-            text = text[:-1] + " or 0)"
-        raise ParameterError(exc.name, exc.value, exc.valid, requirement=exc.requirement,
-                             unit=exc.unit, valid_label=exc.valid_label,
-                             message=f"{text}; 0 means {meaning}") from None

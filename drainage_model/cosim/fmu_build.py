@@ -37,10 +37,13 @@ from pathlib import Path
 
 from ..scenario.bundled import bundled_dir
 
-__all__ = ["FMU_NAMES", "HOST_REQUIREMENTS", "build_fmus", "fmu_source_dir", "stage_package"]
+__all__ = ["FMI3_NAMES", "FMU_NAMES", "HOST_REQUIREMENTS", "build_fmus", "fmu_source_dir",
+           "stage_package"]
 
 #: modelIdentifier of each FMU = class name = script stem.
 FMU_NAMES = ("SoftContactDrainage", "DriveMotor", "CantileverSpring", "SphereInertia")
+#: the FMUs built as FMI 3.0 (pythonfmu3; script ``fmi3_<name>.py``, class = modelIdentifier)
+FMI3_NAMES = ("SoftContactDrainage", "DriveMotor", "CantileverSpring")
 
 #: Python packages the host interpreter of a built FMU must provide (besides the importer):
 #: what the bundled ``drainage_model`` imports when the FMU is instantiated and stepped (pint
@@ -68,9 +71,14 @@ def stage_package(dest: str | os.PathLike) -> Path:
     return target
 
 
-def build_fmus(output_dir: str | os.PathLike, names: Iterable[str] = FMU_NAMES, *,
-               source_dir: str | os.PathLike | None = None, validate: bool = True) -> list[Path]:
-    """Build the FMUs into ``output_dir`` and return their paths (in the order of ``names``).
+def build_fmus(output_dir: str | os.PathLike, names: Iterable[str] | None = None, *,
+               source_dir: str | os.PathLike | None = None, validate: bool = True,
+               fmi_version: int = 2) -> list[Path]:
+    """Build the FMUs into ``output_dir`` and return their paths (in the order of ``names``;
+    default: all of :data:`FMU_NAMES` for FMI 2.0, of :data:`FMI3_NAMES` for FMI 3.0).
+
+    ``fmi_version`` 2 builds with pythonfmu from ``<name>.py``, 3 with pythonfmu3 from
+    ``fmi3_<name>.py`` (same model cores, :mod:`drainage_model.cosim.fmu_models`).
 
     ``validate``: run :func:`fmpy.validation.validate_fmu` on each FMU and raise
     ``RuntimeError`` listing the problems if any is found.
@@ -78,12 +86,17 @@ def build_fmus(output_dir: str | os.PathLike, names: Iterable[str] = FMU_NAMES, 
     out = Path(output_dir).resolve()  # pythonfmu builds with the output as working dir
     out.mkdir(parents=True, exist_ok=True)
     src = Path(source_dir) if source_dir is not None else fmu_source_dir()
-    names = list(names)
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version = {fmi_version!r} is not supported (valid: 2 or 3)")
+    known = FMU_NAMES if fmi_version == 2 else FMI3_NAMES
+    names = list(known if names is None else names)
+    prefix, tool = ("", "pythonfmu") if fmi_version == 2 else ("fmi3_", "pythonfmu3")
     for name in names:
-        if name not in FMU_NAMES:
-            raise ValueError(f"unknown FMU {name!r}; known: {', '.join(FMU_NAMES)}")
-        if not (src / f"{name}.py").is_file():
-            raise FileNotFoundError(f"FMU source {src / f'{name}.py'} not found")
+        if name not in known:
+            raise ValueError(f"unknown FMI {fmi_version} FMU {name!r}; known: "
+                             f"{', '.join(known)}")
+        if not (src / f"{prefix}{name}.py").is_file():
+            raise FileNotFoundError(f"FMU source {src / f'{prefix}{name}.py'} not found")
     paths = []
     with tempfile.TemporaryDirectory(prefix="drainage_fmu_") as stage:
         package = stage_package(stage)
@@ -91,12 +104,12 @@ def build_fmus(output_dir: str | os.PathLike, names: Iterable[str] = FMU_NAMES, 
             target = out / f"{name}.fmu"
             if target.exists():
                 target.unlink()
-            cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(src / f"{name}.py"),
+            cmd = [sys.executable, "-m", tool, "build", "-f", str(src / f"{prefix}{name}.py"),
                    "-d", str(out), "--handle-state", "--serialize-state", str(package)]
             env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
             proc = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=str(out))
             if proc.returncode != 0 or not target.is_file():
-                raise RuntimeError(f"pythonfmu build of {name} failed (exit code "
+                raise RuntimeError(f"{tool} build of {name} failed (exit code "
                                    f"{proc.returncode}):\n{proc.stdout}\n{proc.stderr}")
             if validate:
                 from fmpy.validation import validate_fmu

@@ -23,24 +23,9 @@ from pythonfmu import (
     String,
 )
 
-__all__ = ["UNIT_DEFINITIONS", "IntegerVariable", "RealVariable", "SlaveInterfaceMixin"]
+from .fmu_parameters import UNIT_DEFINITIONS
 
-#: SI units used by the FMUs, as FMI 2.0 ``BaseUnit`` exponents.
-UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
-    "1": {},
-    "s": {"s": 1},
-    "m": {"m": 1},
-    "m/s": {"m": 1, "s": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N/m": {"kg": 1, "s": -2},
-    "Pa": {"kg": 1, "m": -1, "s": -2},
-    "Pa.s": {"kg": 1, "m": -1, "s": -1},
-    "kg": {"kg": 1},
-    "J": {"kg": 1, "m": 2, "s": -2},
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
-    "K": {"K": 1},
-    "mol/m3": {"mol": 1, "m": -3},
-}
+__all__ = ["UNIT_DEFINITIONS", "IntegerVariable", "RealVariable", "SlaveInterfaceMixin"]
 
 _CHILD_ORDER = ("declaredType", "quantity", "unit", "min", "max", "nominal", "start")
 

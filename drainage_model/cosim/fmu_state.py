@@ -12,7 +12,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from pythonfmu.enums import Fmi2Status
 
 __all__ = ["STATE_FORMAT", "SlaveStateMixin", "decode_state", "encode_state"]
 
@@ -144,8 +143,8 @@ class SlaveStateMixin:
             self.time = float(state["time"])
             self.start_time = float(state["start_time"])
             if self.failure is not None and self._failure_recoverable:
-                self.log(f"state restored at t = {self.time!r} s; cleared the error state "
-                         f"after: {self.failure}", Fmi2Status.warning)
+                self.warn(f"state restored at t = {self.time!r} s; cleared the error state "
+                          f"after: {self.failure}")
                 self.failure = None
             return True
         except Exception as exc:
