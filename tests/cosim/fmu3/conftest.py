@@ -1,0 +1,39 @@
+"""Fixtures of the FMI 3.0 FMU tests: the three FMI 3.0 FMUs and the FMI 2.0
+SoftContactDrainage (for the cross-version bit-identity), built once per session with
+:func:`drainage_model.cosim.fmu_build.build_fmus`. The pytest process leaves through
+``os._exit`` (``tests/conftest.py``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+
+def pytest_collection_modifyitems(config, items):
+    here = Path(__file__).parent
+    for item in items:
+        if here in Path(str(item.fspath)).parents:
+            item.add_marker(pytest.mark.fmu)
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "fmu: builds and runs real FMUs (pythonfmu + fmpy)")
+
+
+@pytest.fixture(scope="session")
+def fmus3(tmp_path_factory) -> dict[str, Path]:
+    """``{name: path}`` of the FMI 3.0 FMUs (validated by the build)."""
+    pytest.importorskip("pythonfmu3")
+    from drainage_model.cosim.fmu_build import build_fmus
+
+    paths = build_fmus(tmp_path_factory.mktemp("fmu3"), fmi_version=3)
+    return {p.stem: p for p in paths}
+
+
+@pytest.fixture(scope="session")
+def drainage_fmu2(tmp_path_factory) -> Path:
+    """The FMI 2.0 SoftContactDrainage FMU."""
+    from drainage_model.cosim.fmu_build import build_fmus
+
+    return build_fmus(tmp_path_factory.mktemp("fmu2"), ["SoftContactDrainage"])[0]
