@@ -177,3 +177,19 @@ def test_motor_and_spring_run(fmus3):
     r = simulate_fmu(str(fmus3["CantileverSpring"]), stop_time=1.0, output_interval=0.5,
                      start_values={"spring_constant": 100.0})
     assert list(r["deflection"]) == [0.0, 0.0, 0.0]
+
+
+def test_failed_step_is_fmi3_error_with_the_reason_logged(fmus3):
+    s = _Slave(fmus3["SoftContactDrainage"], "budget")
+    try:
+        s.fmu.setInt64([s.vr["numerics.max_steps"]], [2])
+        s.fmu.enterInitializationMode(startTime=0.0)
+        s.fmu.exitInitializationMode()
+        for _ in range(2):  # the failure is sticky
+            with pytest.raises(fmpy.fmi1.FMICallException) as info:
+                s.fmu.doStep(0.0, 10.0)
+            assert info.value.status == 3  # fmi3Error: the instance may still be freed
+        assert s.floats("central_gap") == [pytest.approx(float("nan"), nan_ok=True)]
+        assert any("numerics.max_steps = 2" in m for status, m in s.messages if status == 3)
+    finally:
+        s.close()
