@@ -303,6 +303,10 @@ class GuardedSlave3(SlaveStateMixin, Fmi3Slave):
             self.refuse(f"doStep({t!r}, {h!r}) refused: not initialised, or a non-finite or "
                         f"non-positive step")
             return Fmi3StepResult(status=Fmi3Status.discard)
+        if abs(t - self.time) > 1e-9 * max(1.0, abs(self.time)):
+            self.refuse(f"doStep refused: communication point {t!r} s does not match the "
+                        f"instance time {self.time!r} s")
+            return Fmi3StepResult(status=Fmi3Status.discard)
         try:
             self._step(t + h)
             self.time = t + h
