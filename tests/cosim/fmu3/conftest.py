@@ -23,12 +23,14 @@ def pytest_configure(config):
 
 @pytest.fixture(scope="session")
 def fmus3(tmp_path_factory) -> dict[str, Path]:
-    """``{name: path}`` of the FMI 3.0 FMUs (validated by the build)."""
+    """``{name: path}`` of the FMI 3.0 FMUs, built (and validated) by
+    ``drainage build-fmus --fmi-version 3``."""
     pytest.importorskip("pythonfmu3")
-    from drainage_model.cosim.fmu_build import build_fmus
+    from drainage_model.cli import main
 
-    paths = build_fmus(tmp_path_factory.mktemp("fmu3"), fmi_version=3)
-    return {p.stem: p for p in paths}
+    out = tmp_path_factory.mktemp("fmu3")
+    assert main(["build-fmus", "--fmi-version", "3", "--output", str(out), "--quiet"]) == 0
+    return {p.stem: p for p in sorted(out.glob("*.fmu"))}
 
 
 @pytest.fixture(scope="session")
