@@ -149,6 +149,10 @@ def test_state_round_trip_bit_identical_and_crafted_state_refused(fmus3):
             s.fmu.setFMUState(s.fmu.deserializeFMUState(bad))
             with pytest.raises(fmpy.fmi1.FMICallException):
                 s.fmu.doStep(3 * STEP, STEP)  # the instance refused the state: failed
+            # a valid saved state brings the instance back, bit for bit
+            s.fmu.setFMUState(s.fmu.deserializeFMUState(blob))
+            s.fmu.doStep(STEP, STEP)
+            assert s.floats(*SCALARS) == first[0]
         logged = "\n".join(m for status, m in s.messages if status >= 3)
         assert "state keys do not match" in logged and "x/evil" in logged
     finally:
