@@ -982,10 +982,11 @@ def build_parser() -> argparse.ArgumentParser:
     show.add_argument("scenario", nargs="?", metavar="SCENARIO.toml")
     show.set_defaults(func=cmd_show)
 
-    fmus = sub.add_parser("build-fmus", help="build the FMI 2.0 co-simulation FMUs",
+    fmus = sub.add_parser("build-fmus", help="build the co-simulation FMUs (FMI 2.0 or 3.0)",
                           description="Build SoftContactDrainage.fmu, DriveMotor.fmu and "
                                       "CantileverSpring.fmu (pythonfmu, state handling on) "
-                                      "into DIR and validate them with fmpy.")
+                                      "into DIR and validate them with fmpy; with "
+                                      "--fmi-version 3 as FMI 3.0 FMUs (pythonfmu3).")
     fmus.add_argument("-o", "--output", metavar="DIR", default="build/fmu",
                       help="output folder (default: build/fmu)")
     fmus.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")

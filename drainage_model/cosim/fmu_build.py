@@ -1,4 +1,6 @@
-"""Build the FMI 2.0 co-simulation FMUs with pythonfmu (``drainage build-fmus``).
+"""Build the co-simulation FMUs (``drainage build-fmus``): FMI 2.0 with pythonfmu, or FMI 3.0
+with pythonfmu3 (``--fmi-version 3``: scripts ``fmu_src/fmi3_<name>.py`` on the same model cores,
+see ``docs/cosim/fmi3.md``).
 
 Each FMU is built from its script in ``fmu_src/`` (``SoftContactDrainage.py``, ``DriveMotor.py``,
 ``CantileverSpring.py``, and ``SphereInertia.py``: a free sphere's inertia, for a contact
