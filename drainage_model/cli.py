@@ -22,8 +22,11 @@ stdout is closed early (``drainage run | head -1``). Warnings (legal but suspici
 profile time the run did not reach) are one line ``drainage: warning: <message>`` on stderr,
 also with ``--quiet``. An output directory is created only when there is something to write;
 a failed or interrupted command removes the files and directories it created (never what was
-there before). One function per command (``cmd_<name>``); new commands register in
-:func:`build_parser`.
+there before), with one deliberate exception: ``drainage sweep`` keeps every case it finished
+(``DIR/cases``), says how many, and ``--resume`` finishes the sweep (SIGTERM stops it like
+Ctrl-C, exit 143). Every output file is written to a temporary file in its directory and renamed
+into place, so no file under an output's name is ever truncated. One function per command
+(``cmd_<name>``); new commands register in :func:`build_parser`.
 """
 
 from __future__ import annotations
@@ -677,8 +680,63 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _resume_command(args: argparse.Namespace) -> str:
+    """The command line that finishes an interrupted ``drainage sweep``."""
+    import shlex
+
+    words = [PROG, "sweep", args.sweep, "--output", args.output, "--resume"]
+    if args.workers:
+        words += ["--workers", str(args.workers)]
+    if args.scheduler:
+        words += ["--scheduler", args.scheduler]
+    return " ".join(shlex.quote(str(w)) for w in words)
+
+
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a batch system ending a job): stops a sweep like Ctrl-C does."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated
+
+
+def _open_store(args: argparse.Namespace, spec):
+    """The sweep's :class:`~drainage_model.science.sweep_store.CaseStore` in ``DIR/cases``:
+    checked against what the directory holds (another sweep, or unfinished cases without
+    ``--resume``: refused, with the reason)."""
+    from .science.sweep_store import CASES_DIR, CaseStore, SweepInUse, SweepMismatch, manifest_of
+
+    store = CaseStore(Path(args.output) / CASES_DIR, manifest_of(spec))
+    try:
+        store.lock()
+        old = store.existing_manifest()
+        if old is not None and not args.resume and not old.get("complete"):
+            kept = len(list(store.root.glob("case-*.npz")))
+            raise CommandError(f"{args.output} holds an unfinished sweep ({kept} of "
+                               f"{len(old.get('cases', []))} cases kept): finish it with "
+                               f"'{_resume_command(args)}', or choose another --output")
+        if old is not None and args.resume:
+            store.check(old)
+    except SweepMismatch as exc:
+        store.unlock()
+        raise CommandError(f"cannot resume the sweep in {args.output}: {exc}; run it into "
+                           "another --output (or remove the directory)") from None
+    except SweepInUse as exc:
+        raise CommandError(str(exc)) from None
+    except BaseException:
+        store.unlock()
+        raise
+    return store, old
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """``drainage sweep``: run a parameter grid or list on Dask, gather one table."""
+    """``drainage sweep``: run a parameter grid or list on Dask, gather one table. Every
+    finished case is kept in ``DIR/cases`` as it finishes; an interrupted sweep (Ctrl-C,
+    SIGTERM, a lost scheduler, a full disk) keeps them, says how many, and ``--resume``
+    runs only the missing cases."""
+    import signal
+    import threading
+
     for module in ("distributed", "xarray", "netCDF4", "tqdm"):
         _require(module, "sweep")
     from .science.sweep import (
@@ -691,22 +749,51 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     )
 
     spec = load_sweep(args.sweep)
-    out = OutputDir(args.output)
-    out.check()  # fail before the sweep; create the directory only to write
+    OutputDir(args.output).check()  # fail before the sweep; create the directory only to write
+    store, old = _open_store(args, spec)
+    if old is not None and old.get("complete") and args.resume and all(
+            (Path(args.output) / f).is_file() for f in ("sweep.csv", "sweep.nc")):
+        store.unlock()
+        if not args.quiet:
+            print(f"sweep {spec.name!r}: complete already in {args.output}; nothing to run")
+        return EXIT_OK
     if not args.quiet:
         print(f"sweep {spec.name!r}: {len(spec.scenarios)} scenarios, swept "
-              f"{', '.join(spec.swept) or 'nothing'}")
+              f"{', '.join(spec.swept) or 'nothing'}", flush=True)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if main_thread else None
+
+    def kept(reason: str) -> str:
+        return (f"{reason}: kept {store.n_kept} of {store.n_cases} cases in {args.output}; "
+                f"resume with: {_resume_command(args)}")
+
     try:
         result = run_sweep(spec, workers=args.workers, scheduler=args.scheduler,
-                           progress=False if args.quiet else None)
+                           progress=False if args.quiet else None, store=store)
+        paths = [write_table(result, Path(args.output) / "sweep.csv"),
+                 write_netcdf(result, Path(args.output) / "sweep.nc")]
+        store.finish()
     except SchedulerError as exc:
-        raise CommandError(str(exc)) from None
-    try:
-        paths = [write_table(result, out.file("sweep.csv")),
-                 write_netcdf(result, out.file("sweep.nc"))]
-    except BaseException:  # a failed or interrupted write leaves nothing of its own
-        out.rollback()
-        raise
+        if not store.n_kept:
+            raise CommandError(str(exc)) from None
+        raise CommandError(kept(str(exc)), EXIT_SOLVER_FAILED) from None
+    except OSError as exc:  # a full or read-only disk: the path is in the message
+        if not store.n_kept:
+            raise
+        raise CommandError(kept(_os_error_text(exc))) from None
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
+        status = 128 + signal.SIGTERM if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
+        if not store.n_kept and not isinstance(exc, _Terminated):
+            raise
+        print(f"{PROG}: {kept(what) if store.n_kept else what}", file=sys.stderr)
+        return status
+    finally:
+        store.unlock()
+        if main_thread:
+            signal.signal(signal.SIGTERM, previous)
+    for line in result.failed:  # also with --quiet: a failed case is never silent
+        print(f"{PROG}: warning: {plain_numbers(line)}", file=sys.stderr)
     if not args.quiet:
         print(summary_text(result))
         print("wrote " + ", ".join(str(p) for p in paths))
@@ -956,7 +1043,9 @@ def build_parser() -> argparse.ArgumentParser:
     sweep = sub.add_parser("sweep", help="run a parameter sweep on Dask",
                            description="Run the scenarios of SWEEP.toml ([grid] and/or "
                                        "[[cases]]) in parallel on Dask and write "
-                                       "DIR/sweep.csv and DIR/sweep.nc.")
+                                       "DIR/sweep.csv and DIR/sweep.nc. Finished cases "
+                                       "are kept in DIR/cases as they finish: an "
+                                       "interrupted sweep continues with --resume.")
     sweep.add_argument("sweep", metavar="SWEEP.toml")
     sweep.add_argument("-o", "--output", metavar="DIR", required=True)
     sweep.add_argument("-w", "--workers", type=_positive_int, metavar="N",
@@ -964,8 +1053,12 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--scheduler", metavar="ADDRESS",
                        help="use a running Dask scheduler, e.g. tcp://host:8786 "
                             "(instead of a local cluster)")
+    sweep.add_argument("--resume", action="store_true",
+                       help="finish the interrupted sweep in DIR: run only the cases it does "
+                            "not hold (refused if SWEEP.toml or its base scenario changed)")
     sweep.add_argument("-q", "--quiet", action="store_true",
-                       help="print nothing on success (no progress bar)")
+                       help="print nothing on success (no progress bar); failed cases are "
+                            "still named on stderr")
     sweep.set_defaults(func=cmd_sweep)
 
     bssp = sub.add_parser("build-ssp", help="pack the SSP systems (.ssp) with the FMUs",

@@ -12,7 +12,9 @@ Both files start with ``#`` comment lines: a title, the column units, then the s
 ``# key = value`` lines with dotted names and SI values (``# coating.thickness = 5.4e-05``) and
 a few result facts (``# result.shape_class = "wimple"``). Stripped of ``"# "``, the
 ``key = value`` lines form a TOML document; :func:`read_scenario_header` uses that to recover
-the scenario. Numbers are written with ``%.17g`` (round-trip exact).
+the scenario. Numbers are written with ``%.17g`` (round-trip exact). Each file is written
+atomically (:func:`~drainage_model.scenario.atomic.atomic_open`): a run killed or a disk that
+fills while it writes leaves no truncated file under the output's name.
 
 Reading (:func:`read_csv_table`, under :func:`read_timeseries`, :func:`read_profiles` and the
 fit's data files) goes through python's :mod:`csv` module and accepts what spreadsheet
@@ -32,6 +34,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from .atomic import atomic_open
 
 __all__ = [
     "TIMESERIES_COLUMNS",
@@ -170,7 +174,7 @@ def _write(path: PathLike, title: str, units: dict[str, str], columns: Sequence[
               "units: " + ", ".join(f"{c} [{units[c]}]" for c in columns)]
     header += _scenario_lines(getattr(result, "scenario", None))
     header += _result_lines(result)
-    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+    with atomic_open(path, "w", encoding="utf-8", newline="\n") as fh:  # never half a file
         for line in header:
             fh.write(f"# {line}\n")
         fh.write(",".join(columns) + "\n")

@@ -57,6 +57,7 @@ from typing import Any
 
 import numpy as np
 
+from ..scenario.atomic import atomic_open, atomic_path
 from ..scenario.errors import ParameterError, ScenarioFileError
 
 __all__ = [
@@ -404,11 +405,20 @@ class SweepResult:
     total_time: float         # including cluster start and shutdown (s)
     scheduler: str = ""
     worker_pids: list[int] = field(default_factory=list)
+    resumed: int = 0          # cases read back from an earlier, interrupted run
 
     @property
     def throughput(self) -> float:
-        """Scenarios per second of compute time."""
-        return len(self.outputs) / self.compute_time if self.compute_time > 0 else math.inf
+        """Scenarios run (not read back) per second of compute time."""
+        ran = len(self.outputs) - self.resumed
+        return ran / self.compute_time if self.compute_time > 0 else math.inf
+
+    @property
+    def failed(self) -> list[str]:
+        """``"case i (name): status"`` of every failed case."""
+        return [f"case {i} ({s.name}): {o['summary']['status']}"
+                for i, (s, o) in enumerate(zip(self.spec.scenarios, self.outputs, strict=True))
+                if o["summary"]["status"] != "ok"]
 
     @property
     def n_failed(self) -> int:
@@ -416,7 +426,7 @@ class SweepResult:
 
 
 class SchedulerError(RuntimeError):
-    """The Dask scheduler given by address cannot be reached."""
+    """The Dask scheduler given by address cannot be reached, or was lost during a sweep."""
 
 
 try:  # dask is an optional dependency (the "science" extra)
@@ -491,8 +501,10 @@ def _silence_on_error(exc_type, exc, tb) -> bool:
     comms, consequences of the interrupt rather than news; the CLI prints one line."""
     import logging
 
-    if exc_type is not None:
-        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+    if exc_type is not None:  # children with levels of their own too ("distributed.client")
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name == "distributed" or name.startswith("distributed."):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     return False
 
 
@@ -542,44 +554,78 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
 
 
 def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | None = None,
-              client=None, progress: bool | None = None, stream=None) -> SweepResult:
+              client=None, progress: bool | None = None, stream=None,
+              store=None) -> SweepResult:
     """Run every scenario of ``spec`` as a Dask task and gather the results in case order.
 
     ``client``: an existing ``dask.distributed.Client`` to use (not closed here); otherwise
     one is made by :func:`dask_client` from ``workers`` / ``scheduler``. ``progress``: draw a
-    tqdm bar on ``stream`` (default stderr); ``None`` means "if the stream is a terminal"."""
+    tqdm bar on ``stream`` (default stderr); ``None`` means "if the stream is a terminal".
+    ``store``: a :class:`~drainage_model.science.sweep_store.CaseStore`: the cases it holds
+    are not run again, and every case is recorded in it (atomically) as soon as it finishes,
+    so that an interruption at any moment keeps every finished case. A task whose worker
+    processes died ``distributed.scheduler.allowed-failures`` + 1 times (Dask retries the
+    tasks of a lost worker) is a failed case; a lost scheduler raises :class:`SchedulerError`
+    (the finished cases stay in ``store``)."""
+    from concurrent.futures import CancelledError
+
     from dask.distributed import as_completed
+    from distributed import KilledWorker
     from tqdm import tqdm
 
     stream = sys.stderr if stream is None else stream
     total0 = time.perf_counter()
+    outputs: list[dict | None] = [None] * len(spec.scenarios)
+    done = store.load() if store is not None else {}
+    for i, out in done.items():
+        outputs[i] = out
+    todo = [i for i in submission_order(spec.scenarios) if outputs[i] is None]
+    if not todo:  # every case was kept by an earlier run: no cluster needed
+        return SweepResult(spec=spec, outputs=outputs, workers=0, compute_time=0.0,
+                           total_time=time.perf_counter() - total0, resumed=len(done))
     ctx = contextlib.nullcontext(client) if client is not None else dask_client(workers,
                                                                                 scheduler)
     with ctx as cl:
         cl.register_plugin(PinBlasPlugin(), name=PinBlasPlugin.name)
         info = cl.scheduler_info()
         n_workers = len(info.get("workers", {}))
+        address = str(cl.scheduler.address) if cl.scheduler is not None else str(scheduler)
         t0 = time.perf_counter()
-        order = submission_order(spec.scenarios)
         futures = [cl.submit(run_case, spec.scenarios[i], pure=False,
-                             priority=len(order) - rank)  # higher runs first
-                   for rank, i in enumerate(order)]
-        index = {f.key: i for f, i in zip(futures, order, strict=True)}
-        outputs: list[dict | None] = [None] * len(futures)
+                             priority=len(todo) - rank)  # higher runs first
+                   for rank, i in enumerate(todo)]
+        index = {f.key: i for f, i in zip(futures, todo, strict=True)}
         disable = (not getattr(stream, "isatty", lambda: False)()) if progress is None \
             else not progress
-        with tqdm(total=len(futures), desc=f"sweep {spec.name}", unit="case", file=stream,
-                  disable=disable, leave=False) as bar:
+        with tqdm(total=len(outputs), initial=len(done), desc=f"sweep {spec.name}",
+                  unit="case", file=stream, disable=disable, leave=False) as bar:
             for fut in as_completed(futures):
-                outputs[index[fut.key]] = fut.result()
+                i = index[fut.key]
+                try:
+                    out = fut.result()
+                except KilledWorker as exc:
+                    out = _lost_case(exc)
+                except CancelledError:
+                    raise SchedulerError(
+                        f"lost the connection to the Dask scheduler at {address}") from None
+                if store is not None:
+                    store.record(i, out)
+                outputs[i] = out
                 bar.update(1)
         compute = time.perf_counter() - t0
-        address = cl.scheduler.address if cl.scheduler is not None else ""
-    pids = sorted({o["worker_pid"] for o in outputs if o is not None})
+    pids = sorted({o["worker_pid"] for o in outputs if o is not None and "worker_pid" in o})
     _issue_notes(spec, outputs)
     return SweepResult(spec=spec, outputs=outputs, workers=n_workers, compute_time=compute,
-                       total_time=time.perf_counter() - total0, scheduler=str(address),
-                       worker_pids=pids)
+                       total_time=time.perf_counter() - total0, scheduler=address,
+                       worker_pids=pids, resumed=len(done))
+
+
+def _lost_case(exc: BaseException) -> dict[str, Any]:
+    """The output of a case whose worker processes kept dying while they ran it."""
+    summary = {c: math.nan for c in SUMMARY_COLUMNS}
+    summary.update(status=f"failed: the worker process running it died every time it was "
+                          f"tried ({' '.join(str(exc).split())})", shape_class="", steps=0)
+    return {"summary": summary, "series": None, "profiles": None, "notes": []}
 
 
 def _issue_notes(spec: SweepSpec, outputs: Sequence[dict[str, Any] | None]) -> None:
@@ -623,7 +669,8 @@ def _cell(value: Any) -> str:
 
 
 def write_table(result: SweepResult, path: PathLike) -> Path:
-    """``sweep.csv``: ``#`` comment lines (title, units), then one row per scenario."""
+    """``sweep.csv``: ``#`` comment lines (title, units), then one row per scenario (written
+    atomically: a full disk or an interrupt leaves no truncated ``sweep.csv``)."""
     from ..scenario.toml_io import parameter_specs
 
     units = {s.name: s.unit for s in parameter_specs()}
@@ -631,7 +678,7 @@ def write_table(result: SweepResult, path: PathLike) -> Path:
     cols = ["case", "name", *swept, *SUMMARY_COLUMNS]
     unit_of = {"case": "", "name": "", **{k: units.get(k, "") for k in swept}, **SUMMARY_UNITS}
     path = Path(path)
-    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+    with atomic_open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(f"# drainage-model sweep {result.spec.name!r}: {len(result.outputs)} "
                  f"scenarios, {result.workers} workers, {result.compute_time:.3f} s\n")
         fh.write("# units: " + ", ".join(f"{c} [{unit_of[c]}]" for c in cols if unit_of[c])
@@ -721,18 +768,26 @@ def to_dataset(result: SweepResult):
 
 
 def write_netcdf(result: SweepResult, path: PathLike) -> Path:
-    """``sweep.nc`` (netCDF4 via xarray): see :func:`to_dataset`."""
+    """``sweep.nc`` (netCDF4 via xarray, written atomically): see :func:`to_dataset`."""
     path = Path(path)
-    to_dataset(result).to_netcdf(path, engine="netcdf4")
+    with atomic_path(path) as tmp:
+        to_dataset(result).to_netcdf(tmp, engine="netcdf4")
     return path
 
 
 def summary_text(result: SweepResult) -> str:
     """A few lines for the terminal: cases, failures, timing, throughput."""
-    lines = [f"sweep {result.spec.name!r}: {len(result.outputs)} scenarios on "
-             f"{result.workers} worker(s) in {result.compute_time:.2f} s "
-             f"({result.throughput:.3g} scenarios/s; {result.total_time:.2f} s with cluster "
-             f"start-up)"]
+    ran = len(result.outputs) - result.resumed
+    if ran:
+        lines = [f"sweep {result.spec.name!r}: {ran} scenarios on "
+                 f"{result.workers} worker(s) in {result.compute_time:.2f} s "
+                 f"({result.throughput:.3g} scenarios/s; {result.total_time:.2f} s with "
+                 f"cluster start-up)"]
+    else:
+        lines = [f"sweep {result.spec.name!r}: nothing left to run"]
+    if result.resumed:
+        lines.append(f"  {result.resumed} of {len(result.outputs)} scenarios were kept by "
+                     "an earlier, interrupted run")
     if result.n_failed:
         lines.append(f"  {result.n_failed} scenario(s) failed (see the status column)")
     return "\n".join(lines)
