@@ -696,8 +696,42 @@ class _Terminated(KeyboardInterrupt):
     """SIGTERM (``kill``, a batch system ending a job): stops a sweep like Ctrl-C does."""
 
 
-def _raise_terminated(signum, frame):
-    raise _Terminated
+class _StopSignals:
+    """SIGINT and SIGTERM handlers for the time of a sweep: each raises KeyboardInterrupt
+    (:class:`_Terminated` for SIGTERM) and is remembered in :attr:`caught`, so that a signal
+    whose exception was swallowed (raised inside a finalizer) still stops the sweep after
+    the next case. Main thread only (elsewhere a no-op)."""
+
+    def __init__(self) -> None:
+        self.caught: list[int] = []
+        self._previous: dict[int, Any] = {}
+
+    def _handle(self, signum, frame):
+        import signal
+
+        self.caught.append(signum)
+        raise _Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+
+    def __enter__(self) -> _StopSignals:
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    @property
+    def terminated(self) -> bool:
+        import signal
+
+        return bool(self.caught) and self.caught[-1] == signal.SIGTERM
 
 
 def _open_store(args: argparse.Namespace, spec):
@@ -735,7 +769,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     SIGTERM, a lost scheduler, a full disk) keeps them, says how many, and ``--resume``
     runs only the missing cases."""
     import signal
-    import threading
 
     for module in ("distributed", "xarray", "netCDF4", "tqdm"):
         _require(module, "sweep")
@@ -760,19 +793,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"sweep {spec.name!r}: {len(spec.scenarios)} scenarios, swept "
               f"{', '.join(spec.swept) or 'nothing'}", flush=True)
-    main_thread = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _raise_terminated) if main_thread else None
-
     def kept(reason: str) -> str:
         return (f"{reason}: kept {store.n_kept} of {store.n_cases} cases in {args.output}; "
                 f"resume with: {_resume_command(args)}")
 
+    signals = _StopSignals()
     try:
-        result = run_sweep(spec, workers=args.workers, scheduler=args.scheduler,
-                           progress=False if args.quiet else None, store=store)
-        paths = [write_table(result, Path(args.output) / "sweep.csv"),
-                 write_netcdf(result, Path(args.output) / "sweep.nc")]
-        store.finish()
+        with signals:
+            result = run_sweep(spec, workers=args.workers, scheduler=args.scheduler,
+                               progress=False if args.quiet else None, store=store,
+                               stop=lambda: bool(signals.caught))
+            paths = [write_table(result, Path(args.output) / "sweep.csv"),
+                     write_netcdf(result, Path(args.output) / "sweep.nc")]
+            store.finish()
     except SchedulerError as exc:
         if not store.n_kept:
             raise CommandError(str(exc)) from None
@@ -782,16 +815,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise
         raise CommandError(kept(_os_error_text(exc))) from None
     except KeyboardInterrupt as exc:
-        what = "terminated" if isinstance(exc, _Terminated) else "interrupted"
-        status = 128 + signal.SIGTERM if isinstance(exc, _Terminated) else EXIT_INTERRUPTED
-        if not store.n_kept and not isinstance(exc, _Terminated):
+        term = isinstance(exc, _Terminated) or signals.terminated
+        if not store.n_kept and not term:
             raise
+        what = "terminated" if term else "interrupted"
         print(f"{PROG}: {kept(what) if store.n_kept else what}", file=sys.stderr)
-        return status
+        return 128 + signal.SIGTERM if term else EXIT_INTERRUPTED
     finally:
         store.unlock()
-        if main_thread:
-            signal.signal(signal.SIGTERM, previous)
     for line in result.failed:  # also with --quiet: a failed case is never silent
         print(f"{PROG}: warning: {plain_numbers(line)}", file=sys.stderr)
     if not args.quiet:

@@ -213,20 +213,30 @@ def _warn_implausible(scenarios: list[Any], values: list[dict[str, Any]],
                       cases: list[dict[str, Any]], fixed: Mapping[str, Any],
                       where: str) -> None:
     """One :class:`PlausibilityWarning` per distinct message over all scenarios (``values``:
-    each scenario's case + grid values, ``cases``: its case's own values). Keys ignored by the
-    coating model are reported only when the case itself sets them: a ``[fixed]`` or
-    ``[grid]`` thickness over cases that include a half-space is a normal sweep design."""
+    each scenario's case + grid values, ``cases``: its case's own values). A key ignored by
+    the scenario (a thickness with a half-space, an applied force under prescribed motion) is
+    reported when the case itself sets it, or when it comes from ``[fixed]`` or ``[grid]`` and
+    every scenario ignores it; a ``[fixed]`` thickness over cases of which only some are
+    half-spaces is a normal sweep design."""
     import warnings
 
     from ..scenario.errors import PlausibilityWarning
     from ..scenario.toml_io import plausibility_messages
 
     seen: list[str] = []
+    shared: dict[str, list[list[str]]] = {}  # [fixed]/[grid] key -> messages per scenario
     for scen, v, case in zip(scenarios, values, cases, strict=True):
         messages = plausibility_messages(scen, {**fixed, **v}, checks=("bands", "times"))
         messages += plausibility_messages(scen, case, checks=("ignored",))
         seen += [m for m in messages if m not in seen]
-    for text in seen:
+        for key, raw in {**fixed, **v}.items():
+            if key not in case:
+                shared.setdefault(key, []).append(
+                    plausibility_messages(scen, {key: raw}, checks=("ignored",)))
+    for per_scenario in shared.values():
+        if len(per_scenario) == len(scenarios) and all(per_scenario):
+            seen += [m for ms in per_scenario for m in ms]
+    for text in dict.fromkeys(seen):  # distinct, in order
         warnings.warn(PlausibilityWarning(where + text), stacklevel=3)
 
 
@@ -555,7 +565,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
 
 def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | None = None,
               client=None, progress: bool | None = None, stream=None,
-              store=None) -> SweepResult:
+              store=None, stop=None) -> SweepResult:
     """Run every scenario of ``spec`` as a Dask task and gather the results in case order.
 
     ``client``: an existing ``dask.distributed.Client`` to use (not closed here); otherwise
@@ -566,7 +576,9 @@ def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | N
     so that an interruption at any moment keeps every finished case. A task whose worker
     processes died ``distributed.scheduler.allowed-failures`` + 1 times (Dask retries the
     tasks of a lost worker) is a failed case; a lost scheduler raises :class:`SchedulerError`
-    (the finished cases stay in ``store``)."""
+    (the finished cases stay in ``store``). ``stop``: a callable checked after every
+    finished case; ``True`` raises KeyboardInterrupt (an interrupt the signal handler could
+    not raise itself, e.g. because it arrived inside a finalizer, is not lost)."""
     from concurrent.futures import CancelledError
 
     from dask.distributed import as_completed
@@ -612,6 +624,8 @@ def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | N
                     store.record(i, out)
                 outputs[i] = out
                 bar.update(1)
+                if stop is not None and stop():
+                    raise KeyboardInterrupt
         compute = time.perf_counter() - t0
     pids = sorted({o["worker_pid"] for o in outputs if o is not None and "worker_pid" in o})
     _issue_notes(spec, outputs)
@@ -771,8 +785,32 @@ def write_netcdf(result: SweepResult, path: PathLike) -> Path:
     """``sweep.nc`` (netCDF4 via xarray, written atomically): see :func:`to_dataset`."""
     path = Path(path)
     with atomic_path(path) as tmp:
-        to_dataset(result).to_netcdf(tmp, engine="netcdf4")
+        try:
+            to_dataset(result).to_netcdf(tmp, engine="netcdf4")
+        except (RuntimeError, OSError) as exc:  # a full disk: "HDF error", "Permission denied"
+            raise _disk_error(path.parent, exc) from None
     return path
+
+
+def _disk_error(directory: Path, exc: Exception) -> OSError:
+    """An :class:`OSError` for a failed netCDF write: ENOSPC or EROFS when the file system
+    of ``directory`` is full or read-only (the netCDF library reports a full disk as "HDF
+    error" or even EACCES), else ``exc`` itself (an OSError) or EIO with the library's message
+    (the path is added by the atomic writer)."""
+    import errno
+
+    try:
+        st = os.statvfs(directory)
+        full = st.f_bavail * st.f_frsize < 2**16
+        read_only = bool(st.f_flag & getattr(os, "ST_RDONLY", 1))
+    except (OSError, AttributeError):
+        full = read_only = False
+    if full or read_only:
+        code = errno.ENOSPC if full else errno.EROFS
+        return OSError(code, os.strerror(code))
+    if isinstance(exc, OSError):
+        return exc
+    return OSError(errno.EIO, f"netCDF write failed ({' '.join(str(exc).split())})")
 
 
 def summary_text(result: SweepResult) -> str:

@@ -42,7 +42,8 @@ import numpy as np
 
 from ..scenario.atomic import atomic_open, atomic_path, remove_stale_temporaries
 
-__all__ = ["CASES_DIR", "CaseStore", "SweepMismatch", "SweepInUse", "manifest_of"]
+__all__ = ["CASES_DIR", "CaseStore", "SweepMismatch", "SweepInUse", "manifest_of",
+           "timeless_results"]
 
 PathLike = str | os.PathLike[str]
 
@@ -331,3 +332,22 @@ def outputs_equal(a: Sequence[Mapping[str, Any]], b: Sequence[Mapping[str, Any]]
                                       equal_nan=np.asarray(ga[key]).dtype.kind == "f"):
                     return False
     return True
+
+
+def timeless_results(directory: PathLike) -> tuple[list[dict[str, str]], Any]:
+    """The rows of ``directory/sweep.csv`` and the ``sweep.nc`` dataset without what differs
+    between two runs of one sweep (the ``wall_time`` column, the header's timing line, the
+    dataset's timing attributes): equal for a resumed and an uninterrupted sweep
+    (compare the rows with ``==``, the datasets with ``Dataset.equals``)."""
+    import csv
+
+    import xarray as xr
+
+    directory = Path(directory)
+    with open(directory / "sweep.csv", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
+    for r in rows:
+        r.pop("wall_time")
+    with xr.open_dataset(directory / "sweep.nc") as ds:
+        data = ds.drop_vars("wall_time").load()
+    return rows, data

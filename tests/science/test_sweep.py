@@ -262,9 +262,31 @@ def test_sweep_slips_warn_once_and_design_choices_do_not(tmp_path):
     assert _plausibility({"fixed": {"coating.thickness": "30 um"},
                           "cases": [{"name": "a"}, {"name": "b", "coating.model": "half_space"}]},
                          tmp_path) == []
+    # ignored by every case: said, whether it comes from [fixed] or [grid]
+    msgs = _plausibility({"fixed": {"surface_forces.retardation_length": "100 nm"},
+                          "grid": {"fluid.shifted_plane": ["0 nm", "35 nm"]}}, tmp_path)
+    assert len(msgs) == 1 and msgs[0].startswith(
+        "s.toml: surface_forces.retardation_length = '100 nm' is ignored with"), msgs
+    msgs = _plausibility({"cases": [{"coating.model": "half_space"}],
+                          "grid": {"coating.thickness": ["30 um", "54 um"]}}, tmp_path)
+    assert len(msgs) == 2 and all("is ignored by coating.model = 'half_space'" in m
+                                  for m in msgs), msgs
     msgs = _plausibility({"grid": {"protocol.end_time": ["30 s", "120 s"]},
                           "fixed": {"protocol.motor_stop_time": "50 s"}}, tmp_path)
     assert len(msgs) == 1 and "protocol.motor_stop_time = 50.0 s is not before" in msgs[0]
+
+
+def test_the_thickness_example_reaches_its_profile_times():
+    """Shipped examples never warn: the case of ``sweep_thickness.toml`` that closes first
+    (30 um, 110 nm plane: contact at ~57 s) reaches both profile times (before: 71.2 s and
+    120 s, and five 'no profile at ...' warnings)."""
+    spec = load_sweep(ROOT / "examples" / "sweep_thickness.toml")
+    first = min(range(len(spec.scenarios)), key=lambda i: (
+        spec.scenarios[i].coating.thickness, -spec.scenarios[i].fluid.shifted_plane))
+    out = run_case(spec.scenarios[first])
+    assert out["summary"]["status"] == "ok" and out["notes"] == []
+    assert out["summary"]["contact_time"] < 60.0  # it is the case that closes first
+    assert len(out["profiles"]["time"]) == 2
 
 
 def test_case_notes_become_one_warning_per_case():
@@ -311,44 +333,61 @@ def test_cli_interrupted_sweep_leaves_no_output_directory(tmp_path, capsys, monk
 
 def test_ctrl_c_during_a_sweep_prints_one_line(tmp_path):
     """SIGINT to the whole process group (what Ctrl-C in a terminal does) while the workers
-    run: before, each worker printed a KeyboardInterrupt traceback and the nanny logged
-    errors before 'drainage: interrupted'. The workers now start with SIGINT blocked."""
+    run: one line, which says how many cases were kept and how to resume (the workers start
+    with SIGINT blocked: no worker tracebacks). The signal is sent on an event (the first
+    case is on disk and the sweep's main thread waits), not after a guessed delay: under
+    load the cluster start-up alone can take longer than any fixed sleep."""
     import os
     import signal
-    import subprocess
-    import sys
-    import time
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from sweep_faults import finish, wait_for, wrapped_sweep
 
     p = tmp_path / "long.toml"
     p.write_text(textwrap.dedent("""\
         name = "long"
         [fixed]
-        "numerics.radial_nodes" = 200
+        "numerics.radial_nodes" = 40
+        "protocol.end_time" = "40 s"
         "protocol.output_interval" = "1 s"
         [grid]
         "coating.thickness" = ["30 um", "40 um", "54 um", "70 um", "90 um", "147 um"]
         "fluid.shifted_plane" = ["0 nm", "10 nm", "20 nm", "35 nm", "50 nm", "70 nm"]
-        "coating.youngs_modulus" = ["1.0 MPa", "1.05 MPa", "1.1 MPa", "1.2 MPa"]
         """))
     out = tmp_path / "out"
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    proc = subprocess.Popen([sys.executable, "-m", "drainage_model.cli", "sweep", str(p), "-o",
-                             str(out), "-w", "2"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    proc, ready = wrapped_sweep(tmp_path, ["sweep", str(p), "-o", str(out), "-w", "2"],
+                                after=1, start_new_session=True)
     try:
-        # 144 cases (36 took < 8 s on 2 workers once a worker ran as fast as in-process)
-        assert proc.stdout.readline().startswith("sweep 'long': 144 scenarios")
-        time.sleep(8.0)  # cluster started (a Ctrl-C during the start-up is deferred to its end)
-        assert proc.poll() is None, "the sweep ended before the interrupt: make it longer"
+        assert proc.stdout.readline().startswith("sweep 'long': 36 scenarios")
+        wait_for(ready, proc)
         os.killpg(proc.pid, signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=120)
     finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+        stdout, stderr = finish(proc, group=True)
     assert proc.returncode == 130, stderr
-    assert stderr == "drainage: interrupted\n"
-    assert not out.exists()
+    assert stderr == (f"drainage: interrupted: kept 1 of 36 cases in {out}; resume with: "
+                      f"drainage sweep {p} --output {out} --resume --workers 2\n")
+    assert len(list((out / "cases").glob("case-*.npz"))) == 1
+
+
+def test_quiet_sweep_names_a_failed_case_on_stderr(tmp_path, capsys):
+    p = tmp_path / "f.toml"
+    p.write_text(textwrap.dedent("""\
+        name = "f"
+        [fixed]
+        "numerics.radial_nodes" = 40
+        "protocol.end_time" = "40 s"
+        [[cases]]
+        name = "ok"
+        [[cases]]
+        name = "short"
+        "numerics.max_steps" = 3
+        """))
+    assert cli.main(["sweep", str(p), "-o", str(tmp_path / "o"), "-q", "-w", "1"]) == 1
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(
+        "drainage: warning: case 1 (short): failed: numerics.max_steps"), captured.err
 
 
 # ---------------------------------------------------------------- issue 13 item 7: scaling

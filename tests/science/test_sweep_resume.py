@@ -12,7 +12,6 @@ timing header excepted. Random moments (20 trials per signal) are in
 
 from __future__ import annotations
 
-import csv
 import errno
 import os
 import signal
@@ -31,7 +30,15 @@ from drainage_model.science import sweep_store
 from drainage_model.science.sweep import dask_client, load_sweep, run_case, run_sweep
 from drainage_model.science.sweep_store import CaseStore, decode_case, encode_case, manifest_of
 
-ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).parent))
+from sweep_faults import (  # noqa: E402
+    assert_same_results,
+    env,
+    finish,
+    wait_for,
+    wrapped_sweep,
+)
+
 N_CASES = 6
 
 SWEEP = textwrap.dedent("""\
@@ -45,69 +52,6 @@ SWEEP = textwrap.dedent("""\
     coating.thickness = ["30 um", "54 um", "147 um"]
     "fluid.shifted_plane" = ["0 nm", "35 nm"]
     """)
-
-#: Runs ``drainage`` (argv[4:]) with CaseStore.record wrapped: after the case that brings the
-#: store to argv[2] kept cases, write the file argv[1], then argv[3]: "wait" (sleep until a
-#: signal arrives) or "kill:PID" (SIGKILL that process, e.g. the scheduler).
-WRAPPER = textwrap.dedent("""\
-    import os, signal, sys, time
-    from pathlib import Path
-    from drainage_model import cli
-    from drainage_model.science import sweep_store
-
-    ready, after, action = Path(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
-    record = sweep_store.CaseStore.record
-
-    def wrapped(self, index, output):
-        path = record(self, index, output)
-        if self.n_kept == after:
-            ready.write_text(str(index))
-            if action == "wait":
-                time.sleep(600)
-            else:
-                os.kill(int(action.split(":")[1]), signal.SIGKILL)
-        return path
-
-    sweep_store.CaseStore.record = wrapped
-    sys.exit(cli.main(sys.argv[4:]))
-    """)
-
-
-def _env() -> dict[str, str]:
-    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-
-
-def _wait_for(path: Path, proc: subprocess.Popen, timeout: float = 180.0) -> None:
-    """Wait for the event (``path`` written by the wrapper); fail if the process ends first."""
-    deadline = time.monotonic() + timeout
-    while not path.exists():
-        if proc.poll() is not None:
-            out, err = proc.communicate()
-            pytest.fail(f"the sweep ended (exit {proc.returncode}) before the event: {err}")
-        if time.monotonic() > deadline:
-            pytest.fail("no event within the time limit")
-        time.sleep(0.02)
-
-
-def results(directory: Path) -> tuple[list[dict], object]:
-    """The rows of ``sweep.csv`` and the ``sweep.nc`` dataset, without the timing."""
-    import xarray as xr
-
-    with open(directory / "sweep.csv") as fh:
-        rows = list(csv.DictReader(line for line in fh if not line.startswith("#")))
-    for r in rows:
-        r.pop("wall_time")
-    with xr.open_dataset(directory / "sweep.nc") as ds:
-        data = ds.drop_vars("wall_time").load()
-    return rows, data
-
-
-def assert_same_results(directory: Path, reference: Path) -> None:
-    rows, data = results(directory)
-    ref_rows, ref_data = results(reference)
-    assert rows == ref_rows  # order included
-    assert data.equals(ref_data)  # values bit for bit (NaN padding equal to NaN)
-
 
 @pytest.fixture(scope="module")
 def sweep_file(tmp_path_factory) -> Path:
@@ -144,6 +88,9 @@ def test_a_case_file_gives_back_the_task_output_bit_for_bit(tmp_path, sweep_file
     store.record(0, out)
     with pytest.raises(RuntimeError, match="case 0 was recorded twice"):
         store.record(0, out)
+    with pytest.raises(sweep_store.SweepInUse, match="in use by another sweep"):
+        CaseStore(tmp_path / "cases", manifest_of(spec)).lock()  # store holds the lock
+    store.unlock()
     back = CaseStore(tmp_path / "cases", manifest_of(spec)).load()
     assert list(back) == [0]
     assert sweep_store.outputs_equal([back[0]], [out])
@@ -354,7 +301,7 @@ def test_a_run_killed_while_writing_its_csv_leaves_no_truncated_file(tmp_path):
         sys.exit(cli.main(["run", sys.argv[1], "-o", sys.argv[2], "-q"]))
         """)
     out = tmp_path / "out"
-    proc = subprocess.run([sys.executable, "-c", code, str(scen), str(out)], env=_env(),
+    proc = subprocess.run([sys.executable, "-c", code, str(scen), str(out)], env=env(),
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     names = sorted(p.name for p in out.iterdir())
@@ -364,38 +311,18 @@ def test_a_run_killed_while_writing_its_csv_leaves_no_truncated_file(tmp_path):
 
 
 # ----------------------------------------------------------------- faults: processes
-def _wrapped_sweep(tmp_path: Path, argv: list[str], after: int, action: str = "wait",
-                   **popen) -> tuple[subprocess.Popen, Path]:
-    wrapper = tmp_path / "wrapper.py"
-    wrapper.write_text(WRAPPER)
-    ready = tmp_path / "ready"
-    proc = subprocess.Popen([sys.executable, str(wrapper), str(ready), str(after), action,
-                             *argv], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, env=_env(), **popen)
-    return proc, ready
-
-
-def _finish(proc: subprocess.Popen, group: bool = False) -> tuple[str, str]:
-    try:
-        return proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            (os.killpg if group else os.kill)(proc.pid, signal.SIGKILL)
-            proc.wait()
-
-
 @pytest.mark.parametrize("sig, status, word", [(signal.SIGTERM, 143, "terminated")])
 def test_sigterm_keeps_the_finished_cases_and_resume_completes(tmp_path, sweep_file, cluster,
                                                                 reference, sig, status, word):
     out = tmp_path / "out"
     argv = ["sweep", str(sweep_file), "-o", str(out), "--scheduler",
             cluster.scheduler.address]
-    proc, ready = _wrapped_sweep(tmp_path, argv, after=2)
+    proc, ready = wrapped_sweep(tmp_path, argv, after=2)
     try:
-        _wait_for(ready, proc)
+        wait_for(ready, proc)
         os.kill(proc.pid, sig)
     finally:
-        stdout, stderr = _finish(proc)
+        stdout, stderr = finish(proc)
     assert proc.returncode == status, stderr
     assert stderr == (f"drainage: {word}: kept 2 of 6 cases in {out}; resume with: drainage "
                       f"sweep {sweep_file} --output {out} --resume --scheduler "
@@ -420,7 +347,7 @@ def test_a_lost_scheduler_is_a_clear_error_and_resume_works(tmp_path, sweep_file
     (on the module's cluster) writes the uninterrupted result."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=_env())
+    quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env())
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
                                   "--host", "127.0.0.1", "--port", str(port),
                                   "--dashboard-address", ":0"], **quiet)
@@ -429,10 +356,10 @@ def test_a_lost_scheduler_is_a_clear_error_and_resume_works(tmp_path, sweep_file
                                "--death-timeout", "30"], **quiet)
     out = tmp_path / "out"
     try:
-        proc, ready = _wrapped_sweep(tmp_path, ["sweep", str(sweep_file), "-o", str(out),
+        proc, ready = wrapped_sweep(tmp_path, ["sweep", str(sweep_file), "-o", str(out),
                                                 "--scheduler", address],
                                      after=2, action=f"kill:{scheduler.pid}")
-        stdout, stderr = _finish(proc)
+        stdout, stderr = finish(proc)
     finally:
         for p in (scheduler, worker):
             if p.poll() is None:
@@ -448,6 +375,7 @@ def test_a_lost_scheduler_is_a_clear_error_and_resume_works(tmp_path, sweep_file
 
 def test_a_worker_killed_mid_case_every_case_finishes_and_is_recorded_once(tmp_path,
                                                                            sweep_file,
+                                                                           cluster,
                                                                            reference):
     """SIGKILL the worker process running a case (seen in the scheduler's ``processing``):
     Dask runs the lost task again on the restarted worker; every case is recorded once
@@ -463,22 +391,23 @@ def test_a_worker_killed_mid_case_every_case_finishes_and_is_recorded_once(tmp_p
 
     store.record = counting
     killed: list[int] = []
-    with dask_client(workers=2) as client:
-        pids = client.run(os.getpid)  # worker address -> process id
+    client = cluster  # its nanny restarts the killed worker (the last test of the module)
+    pids = client.run(os.getpid)  # worker address -> process id
 
-        def killer() -> None:
-            while not killed:
-                busy = [w for w, tasks in client.processing().items() if tasks]
-                if busy and busy[0] in pids:
-                    time.sleep(0.05)  # inside the case (the task has started)
-                    os.kill(pids[busy[0]], signal.SIGKILL)
-                    killed.append(pids[busy[0]])
-                time.sleep(0.01)
+    def killer() -> None:
+        while not killed:
+            busy = [w for w, tasks in client.processing().items() if tasks]
+            if busy and busy[0] in pids:
+                time.sleep(0.05)  # inside the case (the task has started)
+                os.kill(pids[busy[0]], signal.SIGKILL)
+                killed.append(pids[busy[0]])
+            time.sleep(0.01)
 
-        thread = threading.Thread(target=killer, daemon=True)
-        thread.start()
+    thread = threading.Thread(target=killer, daemon=True)
+    thread.start()
+    with store.locked():
         result = run_sweep(spec, client=client, progress=False, store=store)
-        thread.join(timeout=5)
+    thread.join(timeout=5)
     assert killed, "no worker was killed"
     assert sorted(recorded) == list(range(N_CASES))
     assert result.n_failed == 0
@@ -487,3 +416,29 @@ def test_a_worker_killed_mid_case_every_case_finishes_and_is_recorded_once(tmp_p
     write_table(result, tmp_path / "out" / "sweep.csv")
     write_netcdf(result, tmp_path / "out" / "sweep.nc")
     assert_same_results(tmp_path / "out", reference)
+
+
+def test_a_failing_netcdf_write_is_an_os_error_naming_the_file(tmp_path, sweep_file,
+                                                              monkeypatch):
+    """The netCDF library reports a failed write as ``RuntimeError("NetCDF: HDF error")``:
+    it becomes an OSError naming ``sweep.nc`` (a full disk gives ENOSPC, see
+    ``benchmarks/bench_faults.py --only disk``), and no ``sweep.nc`` is left."""
+    import xarray as xr
+
+    from drainage_model.science.sweep import SweepResult, write_netcdf
+
+    spec = load_sweep(sweep_file)
+    spec.scenarios, spec.values = spec.scenarios[:1], spec.values[:1]
+    result = SweepResult(spec, [run_case(spec.scenarios[0])], workers=1, compute_time=1.0,
+                         total_time=1.0)
+
+    def broken(self, path, **kwargs):
+        Path(path).write_bytes(b"\x89HDF\r\n half")
+        raise RuntimeError("NetCDF: HDF error")
+
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", broken)
+    with pytest.raises(OSError) as info:
+        write_netcdf(result, tmp_path / "sweep.nc")
+    assert info.value.filename == str(tmp_path / "sweep.nc")
+    assert "NetCDF: HDF error" in str(info.value) or info.value.errno == errno.ENOSPC
+    assert list(tmp_path.iterdir()) == []

@@ -1,0 +1,594 @@
+"""Fault trials of long work: sweeps interrupted, killed, starved of disk; runs killed while
+they write; FMUs under long load. Writes the trials table to ``docs/reliability.md``.
+
+Trials (each checks "nothing corrupt, nothing lost": every file under an output's name is
+complete, the resumed sweep's ``sweep.csv``/``sweep.nc`` equal the uninterrupted sweep's
+results bit for bit, order included, ``wall_time`` and the timing header excepted):
+
+* ``interrupt``: ``drainage sweep`` sent Ctrl-C (SIGINT to its process group) or SIGTERM (to
+  the process) at a uniformly random moment between its start and its uninterrupted end, then
+  ``--resume``; ``--trials`` of each signal;
+* ``worker``: a worker process SIGKILLed at a random moment while it runs a case (Dask
+  reruns the lost task): every case recorded once, results equal;
+* ``scheduler``: the ``dask scheduler`` of ``--scheduler`` SIGKILLed at a random moment: a
+  one-line error, the finished cases kept, the resume (on another cluster) equal;
+* ``disk``: the output on a small tmpfs that fills during the sweep (mounted here if this
+  process may mount; otherwise an injected ``ENOSPC`` writer): the error names the file, no
+  truncated file is left under an output's name, the resume (with space) equal;
+* ``run``: ``drainage run -o DIR`` SIGKILLed at a random moment: any ``timeseries.csv`` /
+  ``profiles.csv`` present is complete (all rows);
+* ``fmu``: ``benchmarks/fmu_load_probe.py`` in a subprocess: 1e5 communication steps of one
+  SoftContactDrainage instance, and 1000 instantiate/free cycles: resident memory flat within
+  10 % after warm-up, no file descriptor or temporary directory left.
+
+The sweeps use a small grid (40 radial nodes, 40 s: ~0.3 s a case) and, for speed, one local
+Dask cluster started here (a scheduler and two workers as subprocesses on 127.0.0.1) that the
+interrupted and resumed sweeps name with ``--scheduler``; ``--local`` lets every sweep start
+its own local cluster instead (Ctrl-C then reaches its workers too).
+
+Usage::
+
+    python benchmarks/bench_faults.py [--only interrupt worker scheduler disk run fmu]
+        [--trials 20] [--seed 1] [--local] [--no-write]
+
+The machine is shared and the timing of the faults is random by design; the table reports
+counts, not speed. Leaves through ``os._exit`` (the FMU section loads pythonfmu FMUs only in
+its subprocess, but the cluster's threads make a normal exit slow).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import random
+import shlex
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+TABLE = ROOT / "docs" / "reliability.md"
+
+SWEEP = textwrap.dedent("""\
+    name = "faults"
+    [fixed]
+    "numerics.radial_nodes" = 40
+    "protocol.end_time" = "40 s"
+    "protocol.output_interval" = "1 s"
+    "protocol.profile_times" = ["20 s", "40 s"]
+    [grid]
+    coating.thickness = ["30 um", "54 um", "90 um", "147 um"]
+    "fluid.shifted_plane" = ["0 nm", "20 nm", "35 nm"]
+    """)
+N_CASES = 12
+RUN_SCENARIO = textwrap.dedent("""\
+    [numerics]
+    radial_nodes = 60
+    [protocol]
+    end_time = "100 s"
+    output_interval = "0.05 s"
+    profile_times = ["20 s", "40 s", "60 s", "80 s"]
+    """)
+
+
+@dataclass
+class Trials:
+    """One row of the table: a fault, how many trials, how many passed, what was lost."""
+
+    fault: str
+    how: str
+    trials: int = 0
+    passed: int = 0
+    notes: list[str] = field(default_factory=list)
+    lost: list[str] = field(default_factory=list)
+
+    def add(self, ok: bool, note: str = "", lost: str = "") -> None:
+        self.trials += 1
+        self.passed += bool(ok)
+        if note:
+            self.notes.append(note)
+        if lost:
+            self.lost.append(lost)
+        print(f"  {self.fault} #{self.trials}: {'pass' if ok else 'FAIL'} {note} {lost}",
+              flush=True)
+
+
+def env() -> dict[str, str]:
+    return dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH",
+                                                                            ""))
+
+
+def drainage(*args: str) -> list[str]:
+    return [sys.executable, "-m", "drainage_model.cli", *args]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def cluster(n_workers: int = 2):
+    """A ``dask scheduler`` and ``n_workers`` one-thread workers (subprocesses); yields
+    ``(address, scheduler_process)``."""
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env())
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
+                               "--host", "127.0.0.1", "--port", str(port),
+                               "--dashboard-address", ":0"], **quiet)]
+    procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
+                                   address, "--nthreads", "1", "--nworkers", str(n_workers),
+                                   "--no-dashboard", "--death-timeout", "60"], **quiet))
+    try:
+        from distributed import Client
+
+        with Client(address, timeout="60s") as c:
+            c.wait_for_workers(n_workers, timeout=120)
+        yield address, procs[0]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+            p.wait()
+
+
+# ------------------------------------------------------------------------ comparisons
+def results(directory: Path):
+    """(rows of sweep.csv, sweep.nc) without the timing."""
+    from drainage_model.science.sweep_store import timeless_results
+
+    return timeless_results(directory)
+
+
+def same_results(directory: Path, reference) -> bool:
+    rows, data = results(directory)
+    return rows == reference[0] and data.equals(reference[1])
+
+
+def cases_intact(directory: Path) -> tuple[bool, int]:
+    """Whether every case file in ``directory/cases`` loads and matches the manifest (no
+    warning from :meth:`CaseStore.load`), and how many there are."""
+    import warnings
+
+    from drainage_model.science.sweep import load_sweep
+    from drainage_model.science.sweep_store import CaseStore, manifest_of
+
+    cases = directory / "cases"
+    if not cases.is_dir():
+        return True, 0
+    spec = load_sweep(directory.parent / "faults.toml")
+    n_files = len(list(cases.glob("case-*.npz")))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        found = CaseStore(cases, manifest_of(spec)).load()
+    return not caught and len(found) == n_files, n_files
+
+
+def no_partial_outputs(directory: Path) -> bool:
+    """No truncated file under an output's name: sweep.csv/sweep.nc either absent or whole
+    (both parse; the csv has every row)."""
+    if not directory.exists():
+        return True
+    csv_path, nc_path = directory / "sweep.csv", directory / "sweep.nc"
+    try:
+        if csv_path.exists():
+            rows = [line for line in csv_path.read_text().splitlines()
+                    if not line.startswith("#")]
+            if len(rows) != N_CASES + 1:
+                return False
+        if nc_path.exists():
+            import xarray as xr
+
+            with xr.open_dataset(nc_path) as ds:
+                if ds.sizes["case"] != N_CASES:
+                    return False
+    except Exception:
+        return False
+    return True
+
+
+# -------------------------------------------------------------------------- sections
+def section_interrupt(work: Path, sweep: Path, reference, address: str | None,
+                      n_trials: int, rng: random.Random) -> list[Trials]:
+    rows = []
+    extra = ["--scheduler", address] if address else ["-w", "2"]
+    for sig, name in ((signal.SIGINT, "Ctrl-C"), (signal.SIGTERM, "SIGTERM")):
+        row = Trials(f"{name} at a random moment of a sweep",
+                     "SIGINT to the process group" if sig == signal.SIGINT
+                     else "SIGTERM to the process")
+        t0 = time.perf_counter()
+        subprocess.run(drainage("sweep", str(sweep), "-o", str(work / "timing"), "-q",
+                                *extra), env=env(), check=True, capture_output=True)
+        span = time.perf_counter() - t0
+        shutil.rmtree(work / "timing")
+        for k in range(n_trials):
+            out = work / f"{name}-{k}"
+            proc = subprocess.Popen(drainage("sweep", str(sweep), "-o", str(out), "-q",
+                                             *extra), env=env(), stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True,
+                                    start_new_session=True)
+            delay = rng.uniform(0.0, span)
+            time.sleep(delay)
+            if proc.poll() is None:
+                if sig == signal.SIGINT:
+                    os.killpg(proc.pid, sig)
+                else:
+                    os.kill(proc.pid, sig)
+            _, err = proc.communicate(timeout=300)
+            intact, kept = cases_intact(out)
+            whole = no_partial_outputs(out)
+            expect = {signal.SIGINT: 130, signal.SIGTERM: 143}[sig]
+            # a signal before the command's handlers are installed (interpreter start-up,
+            # imports) ends it the default way; then nothing may have been created
+            status_ok = (proc.returncode in (0, expect) and (
+                proc.returncode == 0 or err.count("\n") == 1)) or (kept == 0 and
+                                                                  not out.exists())
+            res = subprocess.run(drainage("sweep", str(sweep), "-o", str(out), "--resume",
+                                          "-q", *extra), env=env(), capture_output=True,
+                                 text=True)
+            equal = res.returncode == 0 and same_results(out, reference)
+            ok = intact and whole and status_ok and equal
+            row.add(ok, f"t = {delay:.1f} s of {span:.1f} s, exit {proc.returncode}, "
+                        f"{kept} kept",
+                    "" if ok else f"intact={intact} whole={whole} status={status_ok} "
+                                  f"equal={equal} {err.strip()} {res.stderr.strip()}")
+        rows.append(row)
+    return rows
+
+
+def section_worker(work: Path, sweep: Path, reference, n_trials: int,
+                   rng: random.Random) -> list[Trials]:
+    import threading
+
+    from drainage_model.science.sweep import dask_client, load_sweep, run_sweep
+    from drainage_model.science.sweep_store import CaseStore, manifest_of
+
+    row = Trials("worker SIGKILLed in the middle of a case",
+                 "local cluster of 2; Dask reruns the lost task")
+    spec = load_sweep(sweep)
+    with dask_client(workers=2) as client:
+        for k in range(n_trials):
+            out = work / f"worker-{k}"
+            store = CaseStore(out / "cases", manifest_of(spec))
+            recorded: list[int] = []
+            record = store.record
+            store.record = lambda i, o, record=record, recorded=recorded: (
+                recorded.append(i), record(i, o))[1]
+            killed: list[int] = []
+            wait = rng.uniform(0.0, 2.0)
+
+            def killer(wait=wait, killed=killed) -> None:
+                time.sleep(wait)
+                pids = client.run(os.getpid)
+                while not killed:
+                    busy = [w for w, t in client.processing().items() if t and w in pids]
+                    if busy:
+                        os.kill(pids[busy[0]], signal.SIGKILL)
+                        killed.append(pids[busy[0]])
+                    time.sleep(0.01)
+
+            thread = threading.Thread(target=killer, daemon=True)
+            thread.start()
+            with store.locked():
+                result = run_sweep(spec, client=client, progress=False, store=store)
+            thread.join(timeout=10)
+            from drainage_model.science.sweep import write_netcdf, write_table
+
+            write_table(result, out / "sweep.csv")
+            write_netcdf(result, out / "sweep.nc")
+            once = sorted(recorded) == list(range(N_CASES))
+            equal = result.n_failed == 0 and same_results(out, reference)
+            ok = bool(killed) and once and equal
+            row.add(ok, f"kill after {wait:.1f} s",
+                    "" if ok else f"killed={killed} once={once} equal={equal}")
+            client.wait_for_workers(2, timeout=120)  # the nanny restarts the killed worker
+    return [row]
+
+
+def section_scheduler(work: Path, sweep: Path, reference, address: str, n_trials: int,
+                      rng: random.Random) -> list[Trials]:
+    row = Trials("scheduler lost (--scheduler)", "SIGKILL to the dask scheduler at a "
+                 "random moment; resume on another cluster")
+    for k in range(n_trials):
+        out = work / f"scheduler-{k}"
+        with cluster(2) as (doomed, scheduler):
+            proc = subprocess.Popen(drainage("sweep", str(sweep), "-o", str(out), "-q",
+                                             "--scheduler", doomed), env=env(),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True)
+            delay = rng.uniform(2.0, 6.0)
+            time.sleep(delay)
+            scheduler.kill()
+            _, err = proc.communicate(timeout=300)
+        intact, kept = cases_intact(out)
+        clear = proc.returncode == 0 or (
+            err.startswith("drainage: error: lost the connection to the Dask scheduler")
+            and err.count("\n") == 1) or (kept == 0 and err.count("\n") == 1)
+        res = subprocess.run(drainage("sweep", str(sweep), "-o", str(out), "--resume", "-q",
+                                      "--scheduler", address), env=env(),
+                             capture_output=True, text=True)
+        equal = res.returncode == 0 and same_results(out, reference)
+        ok = intact and clear and equal and no_partial_outputs(out)
+        row.add(ok, f"t = {delay:.1f} s, exit {proc.returncode}, {kept} kept",
+                "" if ok else f"intact={intact} clear={clear} equal={equal} {err.strip()}")
+    return [row]
+
+
+def _mount_tmpfs(path: Path, size: str) -> bool:
+    path.mkdir(parents=True, exist_ok=True)
+    proc = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(path)],
+                          capture_output=True, text=True)
+    return proc.returncode == 0
+
+
+def section_disk(work: Path, sweep: Path, reference, address: str | None,
+                 n_trials: int) -> list[Trials]:
+    extra = ["--scheduler", address] if address else ["-w", "2"]
+    probe = work / "tmpfs-probe"
+    mounted = _mount_tmpfs(probe, "64k")
+    if mounted:
+        subprocess.run(["umount", str(probe)], check=False)
+    how = ("a tmpfs of 40-300 kB that fills during the sweep" if mounted else
+           "an injected writer failing with ENOSPC (no permission to mount a tmpfs)")
+    row = Trials("output disk full mid-write", how)
+    sizes = [40 + 260 * k // max(1, n_trials - 1) for k in range(n_trials)]
+    for k, kb in enumerate(sizes):
+        mnt = work / f"disk-{k}"
+        out = mnt / "out"
+        if mounted:
+            _mount_tmpfs(mnt, f"{kb}k")
+            proc = subprocess.run(drainage("sweep", str(sweep), "-o", str(out), "-q", *extra),
+                                  env=env(), capture_output=True, text=True)
+        else:
+            code = ("import sys, errno, os, numpy as np\n"
+                    "from drainage_model import cli\n"
+                    "from drainage_model.science import sweep_store\n"
+                    f"n = [{k % 11}]\nreal = np.savez\n"
+                    "def savez(fh, **a):\n"
+                    "    n[0] -= 1\n"
+                    "    if n[0] < 0:\n"
+                    "        fh.write(b'PK' + bytes(100))\n"
+                    "        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))\n"
+                    "    return real(fh, **a)\n"
+                    "sweep_store.np.savez = savez\n"
+                    "if __name__ == '__main__':\n"
+                    "    sys.exit(cli.main(sys.argv[1:]))\n")
+            script = work / "enospc.py"
+            script.write_text(code)
+            proc = subprocess.run([sys.executable, str(script), "sweep", str(sweep), "-o",
+                                   str(out), "-q", *extra], env=env(), capture_output=True,
+                                  text=True)
+        err = proc.stderr
+        named = proc.returncode == 0 or (
+            "No space left on device: " + str(out) in err and err.count("\n") == 1)
+        whole = no_partial_outputs(out)
+        kept_dir = work / f"disk-{k}-copy"
+        if out.exists():
+            shutil.copytree(out, kept_dir)
+        if mounted:
+            subprocess.run(["umount", str(mnt)], check=False)
+        intact, kept = cases_intact(kept_dir) if kept_dir.exists() else (True, 0)
+        res = subprocess.run(drainage("sweep", str(sweep), "-o", str(kept_dir), "--resume",
+                                      "-q", *extra), env=env(), capture_output=True, text=True)
+        equal = res.returncode == 0 and same_results(kept_dir, reference)
+        ok = named and whole and intact and equal
+        what = "complete" if proc.returncode == 0 else f"{kept} kept"
+        row.add(ok, f"{kb} kB: exit {proc.returncode}, {what}" if mounted else
+                f"ENOSPC after {k % 11} cases: exit {proc.returncode}, {what}",
+                "" if ok else f"named={named} whole={whole} intact={intact} equal={equal} "
+                              f"{err.strip()}")
+    return [row]
+
+
+def section_run(work: Path, n_trials: int, rng: random.Random) -> list[Trials]:
+    from drainage_model.scenario.csv_io import read_profiles, read_timeseries
+
+    scen = work / "run.toml"
+    scen.write_text(RUN_SCENARIO)
+    row = Trials("drainage run -o killed while it writes", "SIGKILL at a random moment "
+                 "of the run's last 40 % (its CSV writing included)")
+    ref = work / "run-ref"
+    t0 = time.perf_counter()
+    subprocess.run(drainage("run", str(scen), "-o", str(ref), "-q"), env=env(), check=True)
+    span = time.perf_counter() - t0
+    n_rows = len(read_timeseries(ref / "timeseries.csv")["time"])
+    n_prof = len(read_profiles(ref / "profiles.csv")["time"])
+    for k in range(n_trials):
+        out = work / f"run-{k}"
+        proc = subprocess.Popen(drainage("run", str(scen), "-o", str(out), "-q"), env=env())
+        delay = rng.uniform(0.6 * span, 1.05 * span)
+        time.sleep(delay)
+        proc.kill()
+        proc.wait()
+        present = sorted(p.name for p in out.iterdir()) if out.exists() else []
+        ok = True
+        try:
+            if "timeseries.csv" in present:
+                ok &= len(read_timeseries(out / "timeseries.csv")["time"]) == n_rows
+            if "profiles.csv" in present:
+                ok &= len(read_profiles(out / "profiles.csv")["time"]) == n_prof
+        except Exception:
+            ok = False
+        visible = [p for p in present if not p.startswith(".")]
+        row.add(ok, f"t = {delay:.1f} s of {span:.1f} s: {', '.join(visible) or 'no file'}")
+    return [row]
+
+
+def section_fmu(work: Path, steps: int, cycles: int) -> list[Trials]:
+    from drainage_model.cosim.fmu_build import build_fmus
+
+    fmu = build_fmus(work / "fmu", ["SoftContactDrainage"])[0]
+    tmp = work / "fmu-tmp"
+    tmp.mkdir()
+    rows = []
+    for what, args in (("steps", ["--steps", str(steps), "--cycles", "0"]),
+                       ("cycles", ["--steps", "0", "--cycles", str(cycles)])):
+        proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "fmu_load_probe.py"),
+                               str(fmu), *args], env={**env(), "TMPDIR": str(tmp)},
+                              capture_output=True, text=True, timeout=1800)
+        lines = proc.stdout.strip().splitlines()
+        data = json.loads(lines[-1]) if lines else {"error": proc.stderr[-500:]}
+        d = data.get(what, {})
+        title = (f"FMU run for {steps:,} communication steps" if what == "steps" else
+                 f"FMU instantiated and freed {cycles:,} times")
+        row = Trials(title, "one process (fmpy FMU2Slave), SoftContactDrainage, 40 nodes")
+        ok = (proc.returncode == 0 and d.get("flat") is True and
+              d.get("fds_after") == d.get("fds_before") and data.get("tmp_left") == [])
+        note = (f"RSS {d.get('rss_after_warm_up_mb', float('nan')):.1f} -> "
+                f"{d.get('rss_end_mb', float('nan')):.1f} MB "
+                f"({100 * d.get('growth', float('nan')):+.1f} %), fds "
+                f"{d.get('fds_before')} -> {d.get('fds_after')}, temporary entries left "
+                f"{len(data.get('tmp_left', [])) if 'tmp_left' in data else '?'}, "
+                f"{d.get('wall_time', float('nan')):.0f} s")
+        row.add(ok, note, "" if ok else json.dumps(data)[:300])
+        rows.append(row)
+    return rows
+
+
+# ------------------------------------------------------------------------------ table
+def table(rows: list[Trials], command: str) -> str:
+    lines = [
+        "# Reliability: fault trials",
+        "",
+        "Long work is tested against the faults it meets: a sweep interrupted (Ctrl-C, "
+        "SIGTERM), a Dask worker or the scheduler killed, the output disk full, a run killed "
+        "while it writes, an FMU under long load. Each trial checks that nothing is corrupt "
+        "and nothing finished is lost: every file under an output's name is complete, and "
+        "the resumed sweep's `sweep.csv`/`sweep.nc` equal the uninterrupted sweep's results "
+        "bit for bit, order included (the `wall_time` column and the timing header "
+        "excepted). How it works: [sweeps that resume](#sweeps-that-resume).",
+        "",
+        "| fault | how | trials | passed | lost |",
+        "|---|---|---:|---:|---|",
+    ]
+    for r in rows:
+        lost = "nothing" if r.passed == r.trials else "; ".join(r.lost)[:200]
+        lines.append(f"| {r.fault} | {r.how} | {r.trials} | {r.passed} | {lost} |")
+    lines += ["", "Per trial:", ""]
+    for r in rows:
+        lines.append(f"- {r.fault}: " + "; ".join(r.notes))
+    lines += [
+        "",
+        "Rerun (a few minutes per section on a shared 2-core machine; `--only` picks "
+        "sections, `--trials` the count per fault):",
+        "",
+        "```",
+        command,
+        "```",
+        "",
+        "The fast versions of these faults run in the test suite "
+        "(`tests/science/test_sweep_resume.py`, `tests/cosim/fmu/test_fmu_long_load.py`).",
+        "",
+        "## Sweeps that resume",
+        "",
+        "`drainage sweep SWEEP.toml --output DIR` writes each case to `DIR/cases/` as it "
+        "finishes (one `case-NNNNNN.npz` per case, with `DIR/cases/manifest.json` naming the "
+        "sweep's scenarios by their SHA-256). An interrupted sweep (Ctrl-C, SIGTERM, a lost "
+        "scheduler, a full disk) keeps that directory, says how many cases it kept and "
+        "prints the command that finishes it:",
+        "",
+        "```",
+        "drainage: interrupted: kept 7 of 12 cases in out; resume with: drainage sweep "
+        "sweep.toml --output out --resume",
+        "```",
+        "",
+        "This is the one deliberate exception to \"a failed or interrupted command removes "
+        "what it created\": the finished cases of a sweep are kept. `--resume` runs only the "
+        "missing cases and writes `sweep.csv`/`sweep.nc` as an uninterrupted sweep would. A "
+        "resume is refused, with the reason, when the sweep file or its base scenario "
+        "changed (the case count, a `[fixed]`/base value, a case's value, the sweep's name "
+        "or the package version): results of different scenarios are never mixed. A sweep "
+        "without `--resume` into a directory holding unfinished cases is refused as well "
+        "(they would be lost), and two sweeps cannot write into one directory at the same "
+        "time (a lock). When the sweep is complete the case files are deleted; the "
+        "manifest stays (a repeated `--resume` has nothing to run).",
+        "",
+        "Every output file (`sweep.csv`, `sweep.nc`, each case file, `drainage run`'s "
+        "`timeseries.csv` and `profiles.csv`) is written to a hidden temporary file in its "
+        "own directory (`.NAME.PID.tmp`), synced to the disk and renamed over its name "
+        "(`os.replace`, atomic): a file under an output's name is always complete. A write "
+        "that fails (a full or read-only disk) removes its temporary file and names the "
+        "output's path in its error; a process killed outright leaves at most the hidden "
+        "temporary file, which the next resume removes.",
+        "",
+        "A Dask worker that dies in the middle of a case costs only that case's time: Dask "
+        "reruns its task on another worker, and the sweep records each case once (a second "
+        "record of a case is refused). A case whose workers keep dying (Dask's "
+        "`allowed-failures`) is a failed case (its status says so). A lost scheduler ends "
+        "the sweep with one line (exit 1) and the finished cases kept.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sections = ("interrupt", "worker", "scheduler", "disk", "run", "fmu")
+    ap.add_argument("--only", nargs="+", choices=sections, default=list(sections))
+    ap.add_argument("--trials", type=int, default=20, help="trials per signal (interrupt) "
+                    "and for the run kills; a quarter of it (at least 3) for the others")
+    ap.add_argument("--fmu-steps", type=int, default=100_000)
+    ap.add_argument("--fmu-cycles", type=int, default=1000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--local", action="store_true",
+                    help="every sweep starts its own local cluster (slower)")
+    ap.add_argument("--no-write", action="store_true", help=f"do not write {TABLE}")
+    args = ap.parse_args(argv)
+    rng = random.Random(args.seed)
+    few = max(3, args.trials // 4)
+    rows: list[Trials] = []
+    with tempfile.TemporaryDirectory(prefix="bench_faults_") as tmp, \
+            contextlib.ExitStack() as stack:
+        work = Path(tmp)
+        sweep = work / "faults.toml"
+        sweep.write_text(SWEEP)
+        needs_sweep = set(args.only) & {"interrupt", "worker", "scheduler", "disk"}
+        address = None
+        if needs_sweep:
+            address, _ = stack.enter_context(cluster(2))
+            subprocess.run(drainage("sweep", str(sweep), "-o", str(work / "ref"), "-q",
+                                    "--scheduler", address), env=env(), check=True)
+            reference = results(work / "ref")
+        local = None if args.local else address
+        t0 = time.perf_counter()
+        if "interrupt" in args.only:
+            rows += section_interrupt(work, sweep, reference, local, args.trials, rng)
+        if "worker" in args.only:
+            rows += section_worker(work, sweep, reference, few, rng)
+        if "scheduler" in args.only:
+            rows += section_scheduler(work, sweep, reference, address, few, rng)
+        if "disk" in args.only:
+            rows += section_disk(work, sweep, reference, local, few)
+        if "run" in args.only:
+            rows += section_run(work, args.trials, rng)
+        if "fmu" in args.only:
+            rows += section_fmu(work, args.fmu_steps, args.fmu_cycles)
+        print(f"all sections: {time.perf_counter() - t0:.0f} s")
+    command = "python benchmarks/bench_faults.py " + " ".join(
+        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    text = table(rows, command.strip())
+    print(text)
+    if not args.no_write:
+        TABLE.write_text(text)
+        print(f"wrote {TABLE}")
+
+
+if __name__ == "__main__":
+    main()
+    sys.stdout.flush()
+    os._exit(0)
