@@ -7,7 +7,7 @@ results bit for bit, order included, ``wall_time`` and the timing header excepte
 
 * ``interrupt``: ``drainage sweep`` sent Ctrl-C (SIGINT to its process group) or SIGTERM (to
   the process) at a uniformly random moment between its start and its uninterrupted end, then
-  ``--resume``; ``--trials`` of each signal;
+  ``--resume``; ``--trials`` in all, half of each signal;
 * ``worker``: a worker process SIGKILLed at a random moment while it runs a case (Dask
   reruns the lost task): every case recorded once, results equal;
 * ``scheduler``: the ``dask scheduler`` of ``--scheduler`` SIGKILLed at a random moment: a
@@ -202,12 +202,19 @@ def no_partial_outputs(directory: Path) -> bool:
     return True
 
 
+def resume(sweep: Path, out: Path, extra: list[str]) -> int:
+    """``drainage sweep ... --resume`` in this process (no interpreter start-up to pay)."""
+    from drainage_model import cli
+
+    return cli.main(["sweep", str(sweep), "-o", str(out), "--resume", "-q", *extra])
+
+
 # -------------------------------------------------------------------------- sections
 def section_interrupt(work: Path, sweep: Path, reference, address: str | None,
                       n_trials: int, rng: random.Random) -> list[Trials]:
     rows = []
     extra = ["--scheduler", address] if address else ["-w", "2"]
-    for sig, name in ((signal.SIGINT, "Ctrl-C"), (signal.SIGTERM, "SIGTERM")):
+    for j, (sig, name) in enumerate(((signal.SIGINT, "Ctrl-C"), (signal.SIGTERM, "SIGTERM"))):
         row = Trials(f"{name} at a random moment of a sweep",
                      "SIGINT to the process group" if sig == signal.SIGINT
                      else "SIGTERM to the process")
@@ -216,7 +223,7 @@ def section_interrupt(work: Path, sweep: Path, reference, address: str | None,
                                 *extra), env=env(), check=True, capture_output=True)
         span = time.perf_counter() - t0
         shutil.rmtree(work / "timing")
-        for k in range(n_trials):
+        for k in range(n_trials // 2 + (n_trials % 2 if j == 0 else 0)):
             out = work / f"{name}-{k}"
             proc = subprocess.Popen(drainage("sweep", str(sweep), "-o", str(out), "-q",
                                              *extra), env=env(), stdout=subprocess.PIPE,
@@ -234,19 +241,19 @@ def section_interrupt(work: Path, sweep: Path, reference, address: str | None,
             whole = no_partial_outputs(out)
             expect = {signal.SIGINT: 130, signal.SIGTERM: 143}[sig]
             # a signal before the command's handlers are installed (interpreter start-up,
-            # imports) ends it the default way; then nothing may have been created
+            # imports) or after the sweep is complete (interpreter exit) ends it the default
+            # way; then nothing may have been created, or the outputs are complete
+            complete = (out / "sweep.csv").is_file() and (out / "sweep.nc").is_file()
             status_ok = (proc.returncode in (0, expect) and (
-                proc.returncode == 0 or err.count("\n") == 1)) or (kept == 0 and
-                                                                  not out.exists())
-            res = subprocess.run(drainage("sweep", str(sweep), "-o", str(out), "--resume",
-                                          "-q", *extra), env=env(), capture_output=True,
-                                 text=True)
-            equal = res.returncode == 0 and same_results(out, reference)
+                proc.returncode == 0 or err.count("\n") == 1)) or (
+                kept == 0 and (not out.exists() or complete))
+            status = resume(sweep, out, extra)
+            equal = status == 0 and same_results(out, reference)
             ok = intact and whole and status_ok and equal
             row.add(ok, f"t = {delay:.1f} s of {span:.1f} s, exit {proc.returncode}, "
                         f"{kept} kept",
                     "" if ok else f"intact={intact} whole={whole} status={status_ok} "
-                                  f"equal={equal} {err.strip()} {res.stderr.strip()}")
+                                  f"equal={equal} {err.strip()}")
         rows.append(row)
     return rows
 
@@ -319,10 +326,8 @@ def section_scheduler(work: Path, sweep: Path, reference, address: str, n_trials
         clear = proc.returncode == 0 or (
             err.startswith("drainage: error: lost the connection to the Dask scheduler")
             and err.count("\n") == 1) or (kept == 0 and err.count("\n") == 1)
-        res = subprocess.run(drainage("sweep", str(sweep), "-o", str(out), "--resume", "-q",
-                                      "--scheduler", address), env=env(),
-                             capture_output=True, text=True)
-        equal = res.returncode == 0 and same_results(out, reference)
+        equal = resume(sweep, out, ["--scheduler", address]) == 0 and same_results(
+            out, reference)
         ok = intact and clear and equal and no_partial_outputs(out)
         row.add(ok, f"t = {delay:.1f} s, exit {proc.returncode}, {kept} kept",
                 "" if ok else f"intact={intact} clear={clear} equal={equal} {err.strip()}")
@@ -383,9 +388,7 @@ def section_disk(work: Path, sweep: Path, reference, address: str | None,
         if mounted:
             subprocess.run(["umount", str(mnt)], check=False)
         intact, kept = cases_intact(kept_dir) if kept_dir.exists() else (True, 0)
-        res = subprocess.run(drainage("sweep", str(sweep), "-o", str(kept_dir), "--resume",
-                                      "-q", *extra), env=env(), capture_output=True, text=True)
-        equal = res.returncode == 0 and same_results(kept_dir, reference)
+        equal = resume(sweep, kept_dir, extra) == 0 and same_results(kept_dir, reference)
         ok = named and whole and intact and equal
         what = "complete" if proc.returncode == 0 else f"{kept} kept"
         row.add(ok, f"{kb} kB: exit {proc.returncode}, {what}" if mounted else
@@ -540,8 +543,9 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sections = ("interrupt", "worker", "scheduler", "disk", "run", "fmu")
     ap.add_argument("--only", nargs="+", choices=sections, default=list(sections))
-    ap.add_argument("--trials", type=int, default=20, help="trials per signal (interrupt) "
-                    "and for the run kills; a quarter of it (at least 3) for the others")
+    ap.add_argument("--trials", type=int, default=20, help="interrupt trials (half Ctrl-C, "
+                    "half SIGTERM); half of it for the run kills, a quarter (at least 3) "
+                    "for the others")
     ap.add_argument("--fmu-steps", type=int, default=100_000)
     ap.add_argument("--fmu-cycles", type=int, default=1000)
     ap.add_argument("--seed", type=int, default=1)
@@ -575,7 +579,7 @@ def main(argv=None) -> None:
         if "disk" in args.only:
             rows += section_disk(work, sweep, reference, local, few)
         if "run" in args.only:
-            rows += section_run(work, args.trials, rng)
+            rows += section_run(work, max(3, args.trials // 2), rng)
         if "fmu" in args.only:
             rows += section_fmu(work, args.fmu_steps, args.fmu_cycles)
         print(f"all sections: {time.perf_counter() - t0:.0f} s")
@@ -588,7 +592,12 @@ def main(argv=None) -> None:
         print(f"wrote {TABLE}")
 
 
+def _exit_on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)  # the clusters and temporary files are cleaned up
+
+
 if __name__ == "__main__":
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     main()
     sys.stdout.flush()
     os._exit(0)

@@ -89,10 +89,12 @@ class Slave:
 
 
 def _flat(samples: list[int], n_total: int, at: list[int]) -> dict:
-    ref = next(s for s, i in zip(samples, at, strict=True) if i >= WARM_UP * n_total)
+    ref, i_ref = next((s, i) for s, i in zip(samples, at, strict=True)
+                      if i >= WARM_UP * n_total)
     growth = samples[-1] / ref - 1.0
     return {"rss_after_warm_up_mb": ref / 2**20, "rss_end_mb": samples[-1] / 2**20,
-            "growth": growth, "flat": growth <= FLAT}
+            "growth": growth, "flat": growth <= FLAT,
+            "growth_per_unit_bytes": (samples[-1] - ref) / max(1, at[-1] - i_ref)}
 
 
 def run_steps(md, unzipdir, params, n_steps: int, h: float, n_samples: int) -> dict:

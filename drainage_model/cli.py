@@ -793,9 +793,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"sweep {spec.name!r}: {len(spec.scenarios)} scenarios, swept "
               f"{', '.join(spec.swept) or 'nothing'}", flush=True)
+
     def kept(reason: str) -> str:
-        return (f"{reason}: kept {store.n_kept} of {store.n_cases} cases in {args.output}; "
-                f"resume with: {_resume_command(args)}")
+        return (f"{reason}: kept {store.n_on_disk} of {store.n_cases} cases in "
+                f"{args.output}; resume with: {_resume_command(args)}")
 
     signals = _StopSignals()
     try:
@@ -807,19 +808,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                      write_netcdf(result, Path(args.output) / "sweep.nc")]
             store.finish()
     except SchedulerError as exc:
-        if not store.n_kept:
+        if not store.n_on_disk:
             raise CommandError(str(exc)) from None
         raise CommandError(kept(str(exc)), EXIT_SOLVER_FAILED) from None
     except OSError as exc:  # a full or read-only disk: the path is in the message
-        if not store.n_kept:
+        if not store.n_on_disk:
             raise
         raise CommandError(kept(_os_error_text(exc))) from None
     except KeyboardInterrupt as exc:
         term = isinstance(exc, _Terminated) or signals.terminated
-        if not store.n_kept and not term:
+        if not store.n_on_disk and not term:
             raise
         what = "terminated" if term else "interrupted"
-        print(f"{PROG}: {kept(what) if store.n_kept else what}", file=sys.stderr)
+        print(f"{PROG}: {kept(what) if store.n_on_disk else what}", file=sys.stderr)
         return 128 + signal.SIGTERM if term else EXIT_INTERRUPTED
     finally:
         store.unlock()

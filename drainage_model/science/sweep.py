@@ -40,6 +40,11 @@ matrix at the same time. A task returns plain numbers and arrays (~40 kB), not t
 * ``sweep.nc`` (xarray, netCDF4): the time series ``(case, sample)`` and the profiles
   ``(case, profile, node)``, NaN-padded, with the summary and swept parameters along ``case``
   and every scenario as TOML text (``scenario_toml``).
+
+Both are written atomically (a temporary file renamed into place). With a
+:class:`~drainage_model.science.sweep_store.CaseStore` (what ``drainage sweep`` passes), each
+case is also written to ``DIR/cases`` the moment it finishes, so that an interrupted sweep keeps
+its finished cases and a resume runs only the missing ones (see that module).
 """
 
 from __future__ import annotations

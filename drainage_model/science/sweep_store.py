@@ -189,6 +189,12 @@ class CaseStore:
         """Cases finished and on disk (earlier runs and this one)."""
         return len(self._recorded)
 
+    @property
+    def n_on_disk(self) -> int:
+        """Case files in :attr:`root` (what a resume will find; counts a file that an
+        interrupt let :meth:`record` rename into place without noting it)."""
+        return len(list(self.root.glob("case-*.npz"))) if self.root.is_dir() else 0
+
     def _case_path(self, index: int) -> Path:
         return self.root / f"case-{index:06d}.npz"
 
