@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import os
 import random
@@ -61,6 +62,10 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 TABLE = ROOT / "docs" / "reliability.md"
+#: The trials of each section, from the run that last ran it (the table is made from these,
+#: so that ``--only`` reruns some sections and keeps the others).
+STORE = ROOT / "docs" / "reliability_trials.json"
+SECTIONS = ("interrupt", "worker", "scheduler", "disk", "run", "fmu")
 
 SWEEP = textwrap.dedent("""\
     name = "faults"
@@ -230,12 +235,16 @@ def section_interrupt(work: Path, sweep: Path, reference, address: str | None,
                                     stderr=subprocess.PIPE, text=True,
                                     start_new_session=True)
             delay = rng.uniform(0.0, span)
-            time.sleep(delay)
+            started = time.perf_counter()
+            while proc.poll() is None and time.perf_counter() - started < delay:
+                time.sleep(0.02)
             if proc.poll() is None:
                 if sig == signal.SIGINT:
                     os.killpg(proc.pid, sig)
                 else:
                     os.kill(proc.pid, sig)
+            else:  # it finished first: a load spike made the timing run slow; shorten
+                span = min(span, time.perf_counter() - started)
             _, err = proc.communicate(timeout=300)
             intact, kept = cases_intact(out)
             whole = no_partial_outputs(out)
@@ -268,8 +277,8 @@ def section_worker(work: Path, sweep: Path, reference, n_trials: int,
     row = Trials("worker SIGKILLed in the middle of a case",
                  "local cluster of 2; Dask reruns the lost task")
     spec = load_sweep(sweep)
-    with dask_client(workers=2) as client:
-        for k in range(n_trials):
+    for k in range(n_trials):
+        with dask_client(workers=2) as client:  # fresh: a killed worker's restart is slow
             out = work / f"worker-{k}"
             store = CaseStore(out / "cases", manifest_of(spec))
             recorded: list[int] = []
@@ -303,7 +312,6 @@ def section_worker(work: Path, sweep: Path, reference, n_trials: int,
             ok = bool(killed) and once and equal
             row.add(ok, f"kill after {wait:.1f} s",
                     "" if ok else f"killed={killed} once={once} equal={equal}")
-            client.wait_for_workers(2, timeout=120)  # the nanny restarts the killed worker
     return [row]
 
 
@@ -464,7 +472,7 @@ def section_fmu(work: Path, steps: int, cycles: int) -> list[Trials]:
 
 
 # ------------------------------------------------------------------------------ table
-def table(rows: list[Trials], command: str) -> str:
+def table(rows: list[Trials], commands: list[str]) -> str:
     lines = [
         "# Reliability: fault trials",
         "",
@@ -487,12 +495,16 @@ def table(rows: list[Trials], command: str) -> str:
         lines.append(f"- {r.fault}: " + "; ".join(r.notes))
     lines += [
         "",
-        "Rerun (a few minutes per section on a shared 2-core machine; `--only` picks "
-        "sections, `--trials` the count per fault):",
+        "Rerun (the whole script, or some sections with `--only`: the table keeps the other "
+        "sections' last trials, stored in `docs/reliability_trials.json`; `--trials` sets "
+        "the counts). The trials above came from:",
         "",
         "```",
-        command,
+        *commands,
         "```",
+        "",
+        "The machine was a shared 2-core one (load ~10); the timing of the faults is "
+        "random by design, so the table reports counts, not speed.",
         "",
         "The fast versions of these faults run in the test suite "
         "(`tests/science/test_sweep_resume.py`, `tests/cosim/fmu/test_fmu_long_load.py`).",
@@ -541,8 +553,7 @@ def table(rows: list[Trials], command: str) -> str:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    sections = ("interrupt", "worker", "scheduler", "disk", "run", "fmu")
-    ap.add_argument("--only", nargs="+", choices=sections, default=list(sections))
+    ap.add_argument("--only", nargs="+", choices=SECTIONS, default=list(SECTIONS))
     ap.add_argument("--trials", type=int, default=20, help="interrupt trials (half Ctrl-C, "
                     "half SIGTERM); half of it for the run kills, a quarter (at least 3) "
                     "for the others")
@@ -555,6 +566,9 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     rng = random.Random(args.seed)
     few = max(3, args.trials // 4)
+    command = "python benchmarks/bench_faults.py " + " ".join(
+        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    command = command.strip()
     rows: list[Trials] = []
     with tempfile.TemporaryDirectory(prefix="bench_faults_") as tmp, \
             contextlib.ExitStack() as stack:
@@ -570,26 +584,38 @@ def main(argv=None) -> None:
             reference = results(work / "ref")
         local = None if args.local else address
         t0 = time.perf_counter()
-        if "interrupt" in args.only:
-            rows += section_interrupt(work, sweep, reference, local, args.trials, rng)
-        if "worker" in args.only:
-            rows += section_worker(work, sweep, reference, few, rng)
-        if "scheduler" in args.only:
-            rows += section_scheduler(work, sweep, reference, address, few, rng)
-        if "disk" in args.only:
-            rows += section_disk(work, sweep, reference, local, few)
-        if "run" in args.only:
-            rows += section_run(work, max(3, args.trials // 2), rng)
-        if "fmu" in args.only:
-            rows += section_fmu(work, args.fmu_steps, args.fmu_cycles)
+        runs = {
+            "interrupt": lambda: section_interrupt(work, sweep, reference, local, args.trials,
+                                                   rng),
+            "worker": lambda: section_worker(work, sweep, reference, few, rng),
+            "scheduler": lambda: section_scheduler(work, sweep, reference, address, few, rng),
+            "disk": lambda: section_disk(work, sweep, reference, local, few),
+            "run": lambda: section_run(work, max(3, args.trials // 2), rng),
+            "fmu": lambda: section_fmu(work, args.fmu_steps, args.fmu_cycles),
+        }
+        for name in SECTIONS:
+            if name in args.only:
+                section_rows = runs[name]()
+                rows += section_rows
+                if not args.no_write:  # after each section: a later crash keeps it
+                    store(name, section_rows, command)
         print(f"all sections: {time.perf_counter() - t0:.0f} s")
-    command = "python benchmarks/bench_faults.py " + " ".join(
-        shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
-    text = table(rows, command.strip())
+    if args.no_write:
+        print(table(rows, [command]))
+
+
+def store(section: str, rows: list[Trials], command: str) -> None:
+    """Keep ``rows`` as the section's last trials and rewrite the table from all sections."""
+    stored = json.loads(STORE.read_text()) if STORE.is_file() else {"sections": {}}
+    stored["sections"][section] = {"command": command,
+                                   "rows": [dataclasses.asdict(r) for r in rows]}
+    STORE.write_text(json.dumps(stored, indent=1) + "\n")
+    ordered = [stored["sections"][n] for n in SECTIONS if n in stored["sections"]]
+    text = table([Trials(**r) for sec in ordered for r in sec["rows"]],
+                 list(dict.fromkeys(sec["command"] for sec in ordered)))
+    TABLE.write_text(text)
     print(text)
-    if not args.no_write:
-        TABLE.write_text(text)
-        print(f"wrote {TABLE}")
+    print(f"wrote {TABLE} and {STORE}", flush=True)
 
 
 def _exit_on_sigterm(signum, frame):
