@@ -588,6 +588,7 @@ def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | N
 
     from dask.distributed import as_completed
     from distributed import KilledWorker
+    from distributed.comm.core import CommClosedError
     from tqdm import tqdm
 
     stream = sys.stderr if stream is None else stream
@@ -622,8 +623,8 @@ def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | N
                     out = fut.result()
                 except KilledWorker as exc:
                     out = _lost_case(exc)
-                except CancelledError:
-                    raise SchedulerError(
+                except (CancelledError, CommClosedError):  # futures cancelled, or the
+                    raise SchedulerError(                 # gather's stream closed
                         f"lost the connection to the Dask scheduler at {address}") from None
                 if store is not None:
                     store.record(i, out)

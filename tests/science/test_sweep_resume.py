@@ -391,7 +391,7 @@ def test_a_worker_killed_mid_case_every_case_finishes_and_is_recorded_once(tmp_p
 
     store.record = counting
     killed: list[int] = []
-    client = cluster  # its nanny restarts the killed worker (the last test of the module)
+    client = cluster  # its nanny restarts the killed worker
     pids = client.run(os.getpid)  # worker address -> process id
 
     def killer() -> None:
@@ -442,3 +442,22 @@ def test_a_failing_netcdf_write_is_an_os_error_naming_the_file(tmp_path, sweep_f
     assert info.value.filename == str(tmp_path / "sweep.nc")
     assert "NetCDF: HDF error" in str(info.value) or info.value.errno == errno.ENOSPC
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_closed_stream_to_the_scheduler_is_a_lost_scheduler(tmp_path, sweep_file, cluster,
+                                                              capsys, monkeypatch):
+    """The scheduler's loss can also reach a gather as CommClosedError ("Stream is closed",
+    seen in 1 of 5 benchmark trials): the same one-line error, not an OSError text."""
+    import distributed
+    from distributed.comm.core import CommClosedError
+
+    def closed(self, timeout=None):
+        raise CommClosedError("in <TCP (closed) ConnectionPool.gather>: Stream is closed")
+
+    monkeypatch.setattr(distributed.Future, "result", closed)
+    out = tmp_path / "out"
+    assert _resume(sweep_file, out, cluster) == 2  # no case kept: a usage-style error
+    err = capsys.readouterr().err
+    assert err == (f"drainage: error: lost the connection to the Dask scheduler at "
+                   f"{cluster.scheduler.address}\n")
+    assert not out.exists()
