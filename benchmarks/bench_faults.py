@@ -99,16 +99,21 @@ class Trials:
     passed: int = 0
     notes: list[str] = field(default_factory=list)
     lost: list[str] = field(default_factory=list)
+    failures: list[str] = field(default_factory=list)
 
-    def add(self, ok: bool, note: str = "", lost: str = "") -> None:
+    def add(self, ok: bool, note: str = "", failure: str = "", lost: str = "") -> None:
+        """One trial: ``failure`` says why it failed, ``lost`` what was lost or corrupt
+        (empty: nothing)."""
         self.trials += 1
         self.passed += bool(ok)
         if note:
             self.notes.append(note)
+        if failure and not ok:
+            self.failures.append(f"#{self.trials}: {failure}")
         if lost:
-            self.lost.append(lost)
-        print(f"  {self.fault} #{self.trials}: {'pass' if ok else 'FAIL'} {note} {lost}",
-              flush=True)
+            self.lost.append(f"#{self.trials}: {lost}")
+        print(f"  {self.fault} #{self.trials}: {'pass' if ok else 'FAIL'} {note} {failure} "
+              f"{lost}", flush=True)
 
 
 def env() -> dict[str, str]:
@@ -207,6 +212,13 @@ def no_partial_outputs(directory: Path) -> bool:
     return True
 
 
+def lost_text(intact: bool, whole: bool, equal: bool) -> str:
+    """What a failed trial lost ("" = nothing)."""
+    return ", ".join(t for t, bad in (("a case file unreadable", not intact),
+                                      ("a truncated output", not whole),
+                                      ("the resume differs", not equal)) if bad)
+
+
 def resume(sweep: Path, out: Path, extra: list[str]) -> int:
     """``drainage sweep ... --resume`` in this process (no interpreter start-up to pay)."""
     from drainage_model import cli
@@ -261,8 +273,9 @@ def section_interrupt(work: Path, sweep: Path, reference, address: str | None,
             ok = intact and whole and status_ok and equal
             row.add(ok, f"t = {delay:.1f} s of {span:.1f} s, exit {proc.returncode}, "
                         f"{kept} kept",
-                    "" if ok else f"intact={intact} whole={whole} status={status_ok} "
-                                  f"equal={equal} {err.strip()}")
+                    failure="" if status_ok else f"exit {proc.returncode}, stderr "
+                                                 f"{err.strip()[:60]!r}...",
+                    lost=lost_text(intact, whole, equal))
         rows.append(row)
     return rows
 
@@ -311,7 +324,9 @@ def section_worker(work: Path, sweep: Path, reference, n_trials: int,
             equal = result.n_failed == 0 and same_results(out, reference)
             ok = bool(killed) and once and equal
             row.add(ok, f"kill after {wait:.1f} s",
-                    "" if ok else f"killed={killed} once={once} equal={equal}")
+                    failure="" if killed else "no worker was killed",
+                    lost="" if once and equal else f"recorded {sorted(recorded)}, "
+                                                    f"equal={equal}")
     return [row]
 
 
@@ -326,7 +341,7 @@ def section_scheduler(work: Path, sweep: Path, reference, address: str, n_trials
                                              "--scheduler", doomed), env=env(),
                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                     text=True)
-            delay = rng.uniform(2.0, 6.0)
+            delay = rng.uniform(1.5, 4.5)
             time.sleep(delay)
             scheduler.kill()
             _, err = proc.communicate(timeout=300)
@@ -338,7 +353,8 @@ def section_scheduler(work: Path, sweep: Path, reference, address: str, n_trials
             out, reference)
         ok = intact and clear and equal and no_partial_outputs(out)
         row.add(ok, f"t = {delay:.1f} s, exit {proc.returncode}, {kept} kept",
-                "" if ok else f"intact={intact} clear={clear} equal={equal} {err.strip()}")
+                failure="" if clear else f"stderr {err.strip()[:80]!r}...",
+                lost=lost_text(intact, no_partial_outputs(out), equal))
     return [row]
 
 
@@ -401,8 +417,8 @@ def section_disk(work: Path, sweep: Path, reference, address: str | None,
         what = "complete" if proc.returncode == 0 else f"{kept} kept"
         row.add(ok, f"{kb} kB: exit {proc.returncode}, {what}" if mounted else
                 f"ENOSPC after {k % 11} cases: exit {proc.returncode}, {what}",
-                "" if ok else f"named={named} whole={whole} intact={intact} equal={equal} "
-                              f"{err.strip()}")
+                failure="" if named else f"stderr {err.strip()[:80]!r}...",
+                lost=lost_text(intact, whole, equal))
     return [row]
 
 
@@ -436,7 +452,8 @@ def section_run(work: Path, n_trials: int, rng: random.Random) -> list[Trials]:
         except Exception:
             ok = False
         visible = [p for p in present if not p.startswith(".")]
-        row.add(ok, f"t = {delay:.1f} s of {span:.1f} s: {', '.join(visible) or 'no file'}")
+        row.add(ok, f"t = {delay:.1f} s of {span:.1f} s: {', '.join(visible) or 'no file'}",
+                lost="" if ok else "a truncated CSV under its name")
     return [row]
 
 
@@ -466,7 +483,13 @@ def section_fmu(work: Path, steps: int, cycles: int) -> list[Trials]:
                 f"{d.get('fds_before')} -> {d.get('fds_after')}, temporary entries left "
                 f"{len(data.get('tmp_left', [])) if 'tmp_left' in data else '?'}, "
                 f"{d.get('wall_time', float('nan')):.0f} s")
-        row.add(ok, note, "" if ok else json.dumps(data)[:300])
+        leaks = [t for t, bad in (
+            (f"resident memory {100 * d.get('growth', float('nan')):+.1f} % after warm-up "
+             f"({d.get('growth_per_unit_bytes', float('nan')) / 1e3:.0f} kB per "
+             f"{'step' if what == 'steps' else 'cycle'})", d.get("flat") is not True),
+            ("file descriptors left", d.get("fds_after") != d.get("fds_before")),
+            ("temporary entries left", data.get("tmp_left") != [])) if bad]
+        row.add(ok, note, failure="; ".join(leaks) or data.get("error", ""))
         rows.append(row)
     return rows
 
@@ -484,12 +507,14 @@ def table(rows: list[Trials], commands: list[str]) -> str:
         "bit for bit, order included (the `wall_time` column and the timing header "
         "excepted). How it works: [sweeps that resume](#sweeps-that-resume).",
         "",
-        "| fault | how | trials | passed | lost |",
-        "|---|---|---:|---:|---|",
+        "| fault | how | trials | passed | lost | failed trials |",
+        "|---|---|---:|---:|---|---|",
     ]
     for r in rows:
-        lost = "nothing" if r.passed == r.trials else "; ".join(r.lost)[:200]
-        lines.append(f"| {r.fault} | {r.how} | {r.trials} | {r.passed} | {lost} |")
+        lost = "; ".join(r.lost) or "nothing"
+        failed = "; ".join(r.failures) or "none"
+        lines.append(f"| {r.fault} | {r.how} | {r.trials} | {r.passed} | {lost} | "
+                     f"{failed} |")
     lines += ["", "Per trial:", ""]
     for r in rows:
         lines.append(f"- {r.fault}: " + "; ".join(r.notes))
@@ -503,8 +528,14 @@ def table(rows: list[Trials], commands: list[str]) -> str:
         *commands,
         "```",
         "",
-        "The machine was a shared 2-core one (load ~10); the timing of the faults is "
-        "random by design, so the table reports counts, not speed.",
+        "The machine was a shared 2-core one (other jobs running); the timing of the "
+        "faults is random by design, so the table reports counts, not speed.",
+        "",
+        "A failed FMU row is a leak: each `fmi2Instantiate` of a pythonfmu FMU executes the "
+        "FMU script's module again and the new class objects stay alive (tracemalloc "
+        "attributes about 21 kB a cycle to `fmi2Instantiate`, at the script's class "
+        "statement); the long run of one instance is flat. File handles and temporary "
+        "directories are not leaked.",
         "",
         "The fast versions of these faults run in the test suite "
         "(`tests/science/test_sweep_resume.py`, `tests/cosim/fmu/test_fmu_long_load.py`).",
@@ -563,7 +594,12 @@ def main(argv=None) -> None:
     ap.add_argument("--local", action="store_true",
                     help="every sweep starts its own local cluster (slower)")
     ap.add_argument("--no-write", action="store_true", help=f"do not write {TABLE}")
+    ap.add_argument("--table-only", action="store_true",
+                    help=f"rewrite {TABLE} from the stored trials, run nothing")
     args = ap.parse_args(argv)
+    if args.table_only:
+        rewrite_table()
+        return
     rng = random.Random(args.seed)
     few = max(3, args.trials // 4)
     command = "python benchmarks/bench_faults.py " + " ".join(
@@ -610,6 +646,12 @@ def store(section: str, rows: list[Trials], command: str) -> None:
     stored["sections"][section] = {"command": command,
                                    "rows": [dataclasses.asdict(r) for r in rows]}
     STORE.write_text(json.dumps(stored, indent=1) + "\n")
+    rewrite_table(stored)
+
+
+def rewrite_table(stored: dict | None = None) -> None:
+    """``docs/reliability.md`` from the stored trials (``--table-only``: without running)."""
+    stored = stored if stored is not None else json.loads(STORE.read_text())
     ordered = [stored["sections"][n] for n in SECTIONS if n in stored["sections"]]
     text = table([Trials(**r) for sec in ordered for r in sec["rows"]],
                  list(dict.fromkeys(sec["command"] for sec in ordered)))
