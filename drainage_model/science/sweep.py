@@ -40,6 +40,11 @@ matrix at the same time. A task returns plain numbers and arrays (~40 kB), not t
 * ``sweep.nc`` (xarray, netCDF4): the time series ``(case, sample)`` and the profiles
   ``(case, profile, node)``, NaN-padded, with the summary and swept parameters along ``case``
   and every scenario as TOML text (``scenario_toml``).
+
+Both are written atomically (a temporary file renamed into place). With a
+:class:`~drainage_model.science.sweep_store.CaseStore` (what ``drainage sweep`` passes), each
+case is also written to ``DIR/cases`` the moment it finishes, so that an interrupted sweep keeps
+its finished cases and a resume runs only the missing ones (see that module).
 """
 
 from __future__ import annotations
@@ -57,6 +62,7 @@ from typing import Any
 
 import numpy as np
 
+from ..scenario.atomic import atomic_open, atomic_path
 from ..scenario.errors import ParameterError, ScenarioFileError
 
 __all__ = [
@@ -212,20 +218,30 @@ def _warn_implausible(scenarios: list[Any], values: list[dict[str, Any]],
                       cases: list[dict[str, Any]], fixed: Mapping[str, Any],
                       where: str) -> None:
     """One :class:`PlausibilityWarning` per distinct message over all scenarios (``values``:
-    each scenario's case + grid values, ``cases``: its case's own values). Keys ignored by the
-    coating model are reported only when the case itself sets them: a ``[fixed]`` or
-    ``[grid]`` thickness over cases that include a half-space is a normal sweep design."""
+    each scenario's case + grid values, ``cases``: its case's own values). A key ignored by
+    the scenario (a thickness with a half-space, an applied force under prescribed motion) is
+    reported when the case itself sets it, or when it comes from ``[fixed]`` or ``[grid]`` and
+    every scenario ignores it; a ``[fixed]`` thickness over cases of which only some are
+    half-spaces is a normal sweep design."""
     import warnings
 
     from ..scenario.errors import PlausibilityWarning
     from ..scenario.toml_io import plausibility_messages
 
     seen: list[str] = []
+    shared: dict[str, list[list[str]]] = {}  # [fixed]/[grid] key -> messages per scenario
     for scen, v, case in zip(scenarios, values, cases, strict=True):
         messages = plausibility_messages(scen, {**fixed, **v}, checks=("bands", "times"))
         messages += plausibility_messages(scen, case, checks=("ignored",))
         seen += [m for m in messages if m not in seen]
-    for text in seen:
+        for key, raw in {**fixed, **v}.items():
+            if key not in case:
+                shared.setdefault(key, []).append(
+                    plausibility_messages(scen, {key: raw}, checks=("ignored",)))
+    for per_scenario in shared.values():
+        if len(per_scenario) == len(scenarios) and all(per_scenario):
+            seen += [m for ms in per_scenario for m in ms]
+    for text in dict.fromkeys(seen):  # distinct, in order
         warnings.warn(PlausibilityWarning(where + text), stacklevel=3)
 
 
@@ -404,11 +420,20 @@ class SweepResult:
     total_time: float         # including cluster start and shutdown (s)
     scheduler: str = ""
     worker_pids: list[int] = field(default_factory=list)
+    resumed: int = 0          # cases read back from an earlier, interrupted run
 
     @property
     def throughput(self) -> float:
-        """Scenarios per second of compute time."""
-        return len(self.outputs) / self.compute_time if self.compute_time > 0 else math.inf
+        """Scenarios run (not read back) per second of compute time."""
+        ran = len(self.outputs) - self.resumed
+        return ran / self.compute_time if self.compute_time > 0 else math.inf
+
+    @property
+    def failed(self) -> list[str]:
+        """``"case i (name): status"`` of every failed case."""
+        return [f"case {i} ({s.name}): {o['summary']['status']}"
+                for i, (s, o) in enumerate(zip(self.spec.scenarios, self.outputs, strict=True))
+                if o["summary"]["status"] != "ok"]
 
     @property
     def n_failed(self) -> int:
@@ -416,7 +441,7 @@ class SweepResult:
 
 
 class SchedulerError(RuntimeError):
-    """The Dask scheduler given by address cannot be reached."""
+    """The Dask scheduler given by address cannot be reached, or was lost during a sweep."""
 
 
 try:  # dask is an optional dependency (the "science" extra)
@@ -491,8 +516,10 @@ def _silence_on_error(exc_type, exc, tb) -> bool:
     comms, consequences of the interrupt rather than news; the CLI prints one line."""
     import logging
 
-    if exc_type is not None:
-        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+    if exc_type is not None:  # children with levels of their own too ("distributed.client")
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name == "distributed" or name.startswith("distributed."):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
     return False
 
 
@@ -542,44 +569,83 @@ def dask_client(workers: int | None = None, scheduler: str | None = None, *,
 
 
 def run_sweep(spec: SweepSpec, *, workers: int | None = None, scheduler: str | None = None,
-              client=None, progress: bool | None = None, stream=None) -> SweepResult:
+              client=None, progress: bool | None = None, stream=None,
+              store=None, stop=None) -> SweepResult:
     """Run every scenario of ``spec`` as a Dask task and gather the results in case order.
 
     ``client``: an existing ``dask.distributed.Client`` to use (not closed here); otherwise
     one is made by :func:`dask_client` from ``workers`` / ``scheduler``. ``progress``: draw a
-    tqdm bar on ``stream`` (default stderr); ``None`` means "if the stream is a terminal"."""
+    tqdm bar on ``stream`` (default stderr); ``None`` means "if the stream is a terminal".
+    ``store``: a :class:`~drainage_model.science.sweep_store.CaseStore`: the cases it holds
+    are not run again, and every case is recorded in it (atomically) as soon as it finishes,
+    so that an interruption at any moment keeps every finished case. A task whose worker
+    processes died ``distributed.scheduler.allowed-failures`` + 1 times (Dask retries the
+    tasks of a lost worker) is a failed case; a lost scheduler raises :class:`SchedulerError`
+    (the finished cases stay in ``store``). ``stop``: a callable checked after every
+    finished case; ``True`` raises KeyboardInterrupt (an interrupt the signal handler could
+    not raise itself, e.g. because it arrived inside a finalizer, is not lost)."""
+    from concurrent.futures import CancelledError
+
     from dask.distributed import as_completed
+    from distributed import KilledWorker
+    from distributed.comm.core import CommClosedError
     from tqdm import tqdm
 
     stream = sys.stderr if stream is None else stream
     total0 = time.perf_counter()
+    outputs: list[dict | None] = [None] * len(spec.scenarios)
+    done = store.load() if store is not None else {}
+    for i, out in done.items():
+        outputs[i] = out
+    todo = [i for i in submission_order(spec.scenarios) if outputs[i] is None]
+    if not todo:  # every case was kept by an earlier run: no cluster needed
+        return SweepResult(spec=spec, outputs=outputs, workers=0, compute_time=0.0,
+                           total_time=time.perf_counter() - total0, resumed=len(done))
     ctx = contextlib.nullcontext(client) if client is not None else dask_client(workers,
                                                                                 scheduler)
     with ctx as cl:
         cl.register_plugin(PinBlasPlugin(), name=PinBlasPlugin.name)
         info = cl.scheduler_info()
         n_workers = len(info.get("workers", {}))
+        address = str(cl.scheduler.address) if cl.scheduler is not None else str(scheduler)
         t0 = time.perf_counter()
-        order = submission_order(spec.scenarios)
         futures = [cl.submit(run_case, spec.scenarios[i], pure=False,
-                             priority=len(order) - rank)  # higher runs first
-                   for rank, i in enumerate(order)]
-        index = {f.key: i for f, i in zip(futures, order, strict=True)}
-        outputs: list[dict | None] = [None] * len(futures)
+                             priority=len(todo) - rank)  # higher runs first
+                   for rank, i in enumerate(todo)]
+        index = {f.key: i for f, i in zip(futures, todo, strict=True)}
         disable = (not getattr(stream, "isatty", lambda: False)()) if progress is None \
             else not progress
-        with tqdm(total=len(futures), desc=f"sweep {spec.name}", unit="case", file=stream,
-                  disable=disable, leave=False) as bar:
+        with tqdm(total=len(outputs), initial=len(done), desc=f"sweep {spec.name}",
+                  unit="case", file=stream, disable=disable, leave=False) as bar:
             for fut in as_completed(futures):
-                outputs[index[fut.key]] = fut.result()
+                i = index[fut.key]
+                try:
+                    out = fut.result()
+                except KilledWorker as exc:
+                    out = _lost_case(exc)
+                except (CancelledError, CommClosedError):  # futures cancelled, or the
+                    raise SchedulerError(                 # gather's stream closed
+                        f"lost the connection to the Dask scheduler at {address}") from None
+                if store is not None:
+                    store.record(i, out)
+                outputs[i] = out
                 bar.update(1)
+                if stop is not None and stop():
+                    raise KeyboardInterrupt
         compute = time.perf_counter() - t0
-        address = cl.scheduler.address if cl.scheduler is not None else ""
-    pids = sorted({o["worker_pid"] for o in outputs if o is not None})
+    pids = sorted({o["worker_pid"] for o in outputs if o is not None and "worker_pid" in o})
     _issue_notes(spec, outputs)
     return SweepResult(spec=spec, outputs=outputs, workers=n_workers, compute_time=compute,
-                       total_time=time.perf_counter() - total0, scheduler=str(address),
-                       worker_pids=pids)
+                       total_time=time.perf_counter() - total0, scheduler=address,
+                       worker_pids=pids, resumed=len(done))
+
+
+def _lost_case(exc: BaseException) -> dict[str, Any]:
+    """The output of a case whose worker processes kept dying while they ran it."""
+    summary = {c: math.nan for c in SUMMARY_COLUMNS}
+    summary.update(status=f"failed: the worker process running it died every time it was "
+                          f"tried ({' '.join(str(exc).split())})", shape_class="", steps=0)
+    return {"summary": summary, "series": None, "profiles": None, "notes": []}
 
 
 def _issue_notes(spec: SweepSpec, outputs: Sequence[dict[str, Any] | None]) -> None:
@@ -623,7 +689,8 @@ def _cell(value: Any) -> str:
 
 
 def write_table(result: SweepResult, path: PathLike) -> Path:
-    """``sweep.csv``: ``#`` comment lines (title, units), then one row per scenario."""
+    """``sweep.csv``: ``#`` comment lines (title, units), then one row per scenario (written
+    atomically: a full disk or an interrupt leaves no truncated ``sweep.csv``)."""
     from ..scenario.toml_io import parameter_specs
 
     units = {s.name: s.unit for s in parameter_specs()}
@@ -631,7 +698,7 @@ def write_table(result: SweepResult, path: PathLike) -> Path:
     cols = ["case", "name", *swept, *SUMMARY_COLUMNS]
     unit_of = {"case": "", "name": "", **{k: units.get(k, "") for k in swept}, **SUMMARY_UNITS}
     path = Path(path)
-    with open(path, "w", encoding="utf-8", newline="\n") as fh:
+    with atomic_open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write(f"# drainage-model sweep {result.spec.name!r}: {len(result.outputs)} "
                  f"scenarios, {result.workers} workers, {result.compute_time:.3f} s\n")
         fh.write("# units: " + ", ".join(f"{c} [{unit_of[c]}]" for c in cols if unit_of[c])
@@ -721,18 +788,50 @@ def to_dataset(result: SweepResult):
 
 
 def write_netcdf(result: SweepResult, path: PathLike) -> Path:
-    """``sweep.nc`` (netCDF4 via xarray): see :func:`to_dataset`."""
+    """``sweep.nc`` (netCDF4 via xarray, written atomically): see :func:`to_dataset`."""
     path = Path(path)
-    to_dataset(result).to_netcdf(path, engine="netcdf4")
+    with atomic_path(path) as tmp:
+        try:
+            to_dataset(result).to_netcdf(tmp, engine="netcdf4")
+        except (RuntimeError, OSError) as exc:  # a full disk: "HDF error", "Permission denied"
+            raise _disk_error(path.parent, exc) from None
     return path
+
+
+def _disk_error(directory: Path, exc: Exception) -> OSError:
+    """An :class:`OSError` for a failed netCDF write: ENOSPC or EROFS when the file system
+    of ``directory`` is full or read-only (the netCDF library reports a full disk as "HDF
+    error" or even EACCES), else ``exc`` itself (an OSError) or EIO with the library's message
+    (the path is added by the atomic writer)."""
+    import errno
+
+    try:
+        st = os.statvfs(directory)
+        full = st.f_bavail * st.f_frsize < 2**16
+        read_only = bool(st.f_flag & getattr(os, "ST_RDONLY", 1))
+    except (OSError, AttributeError):
+        full = read_only = False
+    if full or read_only:
+        code = errno.ENOSPC if full else errno.EROFS
+        return OSError(code, os.strerror(code))
+    if isinstance(exc, OSError):
+        return exc
+    return OSError(errno.EIO, f"netCDF write failed ({' '.join(str(exc).split())})")
 
 
 def summary_text(result: SweepResult) -> str:
     """A few lines for the terminal: cases, failures, timing, throughput."""
-    lines = [f"sweep {result.spec.name!r}: {len(result.outputs)} scenarios on "
-             f"{result.workers} worker(s) in {result.compute_time:.2f} s "
-             f"({result.throughput:.3g} scenarios/s; {result.total_time:.2f} s with cluster "
-             f"start-up)"]
+    ran = len(result.outputs) - result.resumed
+    if ran:
+        lines = [f"sweep {result.spec.name!r}: {ran} scenarios on "
+                 f"{result.workers} worker(s) in {result.compute_time:.2f} s "
+                 f"({result.throughput:.3g} scenarios/s; {result.total_time:.2f} s with "
+                 f"cluster start-up)"]
+    else:
+        lines = [f"sweep {result.spec.name!r}: nothing left to run"]
+    if result.resumed:
+        lines.append(f"  {result.resumed} of {len(result.outputs)} scenarios were kept by "
+                     "an earlier, interrupted run")
     if result.n_failed:
         lines.append(f"  {result.n_failed} scenario(s) failed (see the status column)")
     return "\n".join(lines)
