@@ -26,7 +26,7 @@ from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 
 REPO = Path(__file__).resolve().parents[2]
-_FMUS = ("SoftContactDrainage", "DriveMotor", "CantileverSpring")
+_FMUS = ("SoftContactDrainage", "DriveMotor", "CantileverSpring", "SphereInertia")
 
 
 def _cell(text: object) -> str:
@@ -102,7 +102,7 @@ class ScenarioKeys(SphinxDirective):
 
 # ------------------------------------------------------------------ FMU variables
 def _built_fmus(env) -> Path:
-    """Build the three FMUs once per Sphinx build into a temporary folder."""
+    """Build the FMUs once per Sphinx build into a temporary folder."""
     folder = getattr(env.app, "_drainage_fmu_dir", None)
     if folder is None:
         from drainage_model.cosim.fmu_build import build_fmus
