@@ -298,7 +298,7 @@ def test_os_exit_hook_keeps_summary_and_exit_status(tmp_path, body, status, summ
     assert summary in last
 
 
-# ----------------------------------------------------------- issue 13: exits and outputs
+# ------------------------------------------------------------------- exits and outputs
 def _popen_module(*args: str) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return subprocess.Popen([sys.executable, "-m", "drainage_model.cli", *args],
@@ -354,7 +354,7 @@ def _failing_simulate(monkeypatch, exc: BaseException) -> None:
 @pytest.mark.parametrize("status", [1, 130], ids=["solver_failure", "ctrl_c"])
 def test_failed_or_interrupted_run_leaves_no_output_directory(monkeypatch, tmp_path, capsys,
                                                               status):
-    """Before: `--output new/nested` was created before the run and left empty."""
+    """A failed or interrupted run creates no `--output new/nested` folder (none is left empty)."""
     from drainage_model.solver.stepper import DrainageSolverError
 
     _failing_simulate(monkeypatch, DrainageSolverError("numerics.max_steps = 3 reached")
@@ -400,7 +400,7 @@ def test_error_lines_have_no_numpy_reprs(monkeypatch, capsys):
 
 
 def test_run_on_a_sweep_file_says_use_drainage_sweep(capsys):
-    """Before: "unknown table or key 'base'" without saying it is a sweep file."""
+    """`drainage run` on a sweep file says it is one and names `drainage sweep` (one line)."""
     path = EXAMPLES / "sweep_cases.toml"
     assert cli.main(["run", str(path)]) == 2
     err = capsys.readouterr().err
@@ -409,7 +409,7 @@ def test_run_on_a_sweep_file_says_use_drainage_sweep(capsys):
     assert "use 'drainage sweep SWEEP.toml --output DIR'" in err
 
 
-# ------------------------------------------------------------------ issue 13: warnings
+# --------------------------------------------------------------------------- warnings
 def test_plausibility_warnings_are_one_line_each_and_the_run_goes_on(fake_simulate, tmp_path,
                                                                      capsys):
     path = tmp_path / "slip.toml"
@@ -428,7 +428,7 @@ def test_plausibility_warnings_are_one_line_each_and_the_run_goes_on(fake_simula
 
 
 def test_wimple_summary_names_both_radii(fake_result):
-    """Before: a wimple's summary listed one dimple radius, unnamed."""
+    """A wimple's summary names both dimple radii, outer and inner."""
     result = fake_result()
     result.dimple_radii = (1.5e-4,)
     result.secondary_radius = 4.2e-5
@@ -448,7 +448,8 @@ def test_profiles_after_contact_warn_on_stderr(tmp_path, capsys):
 
 
 def test_contact_summary_prints_no_negative_gap(tmp_path, capsys):
-    """Before: 'minimum gap -6.353e-13 nm' (k = inf, the contact root a rounding below 0)."""
+    """A closing contact (k = inf) prints no negative minimum gap, even where the contact root
+    falls a rounding below 0."""
     path = tmp_path / "closing.toml"
     path.write_text(textwrap.dedent("""
         [fluid]

@@ -37,7 +37,7 @@ def coarse_file(tmp_path):
 
 
 def test_an_accuracy_miss_is_one_warning_line_on_stderr(coarse_file, capsys):
-    """Before: "NOT met" only in the summary on stdout, nothing on stderr, exit 0."""
+    """A missed accuracy target is "NOT met" in the summary and one warning line on stderr (exit 0)."""
     assert cli.main(["run", str(coarse_file)]) == 0
     out, err = capsys.readouterr()
     assert "NOT met" in out
@@ -169,7 +169,7 @@ def test_simulate_tells_a_progress_object_the_forecast_before_the_run():
 
 # --- progress without a terminal ----------------------------------------------------------------
 def test_progress_lines_without_a_terminal_every_interval():
-    """Before: nothing at all without a TTY, however long the run."""
+    """Without a TTY a long run prints a progress line every interval."""
     now = [0.0]
     stream = io.StringIO()
     log = cli.ProgressLog(stream, 120.0, interval=10.0, clock=lambda: now[0])

@@ -80,7 +80,7 @@ __all__ = [
 ]
 
 COATING_MODELS = ("layered", "half_space", "rigid")
-#: ``coating.rheology``: an elastic layer, or one with memory (issue 16; creep form in
+#: ``coating.rheology``: an elastic layer, or one with memory (creep form in
 #: :mod:`drainage_model.physics.viscoelastic`).
 RHEOLOGY_MODELS = ("elastic", "kelvin_voigt", "standard_linear_solid", "prony")
 #: Most terms of ``coating.prony_terms`` (the flat/FMU form has this many modulus/time pairs).
@@ -323,7 +323,7 @@ class Coating:
     deformation; the elastic keys are ignored). Ignored keys may be ``None``; if given they
     must still be positive (``inf`` allowed) so that no NaN or sign error hides in a file.
 
-    ``rheology`` (issue 16; not with ``"rigid"``): ``"elastic"`` (default), or a linear
+    ``rheology`` (not with ``"rigid"``): ``"elastic"`` (default), or a linear
     viscoelastic layer with a time-independent ``poisson_ratio``, in the parameters users know
     (Young's moduli; the solver uses E* = E/(1 - nu^2) of each, see
     :mod:`drainage_model.physics.viscoelastic` for the creep form it integrates):
@@ -423,7 +423,7 @@ class Coating:
         self._check_rheology(model, e)
 
     def _check_rheology(self, model: str, e: float | None) -> None:
-        """Validate the viscoelastic keys (issue 16): the keys of the chosen rheology must be
+        """Validate the viscoelastic keys: the keys of the chosen rheology must be
         > 0 (0 or none: not given), the others >= 0 (ignored); E_0 > E_inf; a Prony series
         non-empty with strictly increasing relaxation times."""
         rheology = _choice("coating.rheology", self.rheology, RHEOLOGY_MODELS)

@@ -24,8 +24,8 @@ model ignores, a motor stop after the end) give one
 :class:`~drainage_model.scenario.errors.PlausibilityWarning` each (as for scenario files).
 
 Each scenario runs in a Dask task (:func:`run_case`) on a single-threaded worker process
-prepared once by :func:`prepare_worker` (issue 13: a case used to cost 1.5-2x more inside a
-worker than in-process): BLAS pinned to one thread (threadpoolctl, on every worker and inside
+prepared once by :func:`prepare_worker` (so that a case costs inside a worker what it costs
+in-process, not 1.5-2x more): BLAS pinned to one thread (threadpoolctl, on every worker and inside
 the task); glibc's malloc given back its usual thresholds (the Dask nanny starts workers with
 ``MALLOC_TRIM_THRESHOLD_=65536``, which fixes the mmap threshold at 128 KiB: every dense
 matrix of the solver was then an ``mmap``/``munmap`` pair and fresh zeroed pages, ~16x the

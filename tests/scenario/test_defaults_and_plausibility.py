@@ -1,4 +1,4 @@
-"""Issue 13: defaults that fit any run, plausibility warnings, plain numbers in messages, a
+"""Defaults that fit any run, plausibility warnings, plain numbers in messages, a
 sweep file given as a scenario.
 
 * Defaults never make a valid file invalid: no profile times unless asked (the built-in Fig. 4b
@@ -66,12 +66,12 @@ def load_warnings(path: Path) -> list[str]:
     return [str(w.message) for w in caught if issubclass(w.category, PlausibilityWarning)]
 
 
-# ------------------------------------------------------------------------- item 7: defaults
+# ------------------------------------------------------------------------------------ defaults
 @pytest.mark.parametrize("end", ["30 s", "0.2 s", "1 ms", "71.1 s"])
 def test_a_file_without_profile_times_is_valid_for_any_end_time(tmp_path, end):
-    """Before: 'protocol.profile_times[0] = 71.2 s is invalid: must be <= 30 s' (the built-in
-    scenario's profile time leaked into every file); and 'output_interval = 0.5 s must be <=
-    0.2 s' for a short run."""
+    """A file without profile times is valid for any end time: the built-in scenario's 71.2 s
+    profile does not become every file's (no 'profile_times[0] = 71.2 s ... must be <= 30 s'),
+    and the output interval shrinks to a short run's end time."""
     s = load_quietly(write(tmp_path, f'[protocol]\nend_time = "{end}"\n'))
     assert s.protocol.profile_times == ()
     assert s.protocol.output_interval == min(0.5, s.protocol.end_time)
@@ -106,7 +106,7 @@ def test_an_invalid_default_says_it_is_a_default(tmp_path):
     assert "is not set in the file" not in str(info.value)
 
 
-# ----------------------------------------------------------------------- item 8: warnings
+# ---------------------------------------------------------------------------------- warnings
 WARNING_CASES = [
     ("thickness_54", "[coating]\nthickness = 54\n",
      ["coating.thickness = 54 is a bare number, read in SI as 54.0 m", "1 nm to 1 m",
@@ -196,9 +196,10 @@ def test_warnings_are_not_errors(tmp_path):
     assert s.coating.thickness == 54.0
 
 
-# ------------------------------------------------------------------- item 6: sweep file
+# ------------------------------------------------------------------------------ sweep file
 def test_a_sweep_file_given_as_scenario_says_so():
-    """Before: "unknown table or key 'base'" without a word about sweeps."""
+    """A sweep file given as a scenario is named as a sweep file (not "unknown table or key
+    'base'")."""
     path = EXAMPLES / "sweep_thickness.toml"
     with pytest.raises(ScenarioFileError) as info:
         load_scenario(path)
@@ -209,7 +210,7 @@ def test_a_sweep_file_given_as_scenario_says_so():
         scenario_from_dict({"geometri": {}})  # an ordinary typo is still a typo
 
 
-# ----------------------------------------------------------------- item 6: plain numbers
+# ---------------------------------------------------------------------------- plain numbers
 @pytest.mark.parametrize(("value", "text"), [
     (np.float64(-5e-9), "-5e-09"),
     (np.float32(0.5), "0.5"),
@@ -224,7 +225,7 @@ def test_numpy_values_print_as_plain_numbers(value, text):
 
 
 def test_parameter_error_messages_have_no_numpy_reprs():
-    """Before: 'np.float64(-5e-09)' in messages built from NumPy values."""
+    """Messages built from NumPy values print plain numbers (-5e-09, not 'np.float64(-5e-09)')."""
     cases = [
         lambda: Geometry(np.float64(-5e-9)),
         lambda: Numerics(on_contact=np.str_("x")),

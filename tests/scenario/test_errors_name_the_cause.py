@@ -20,8 +20,8 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def test_a_value_with_a_unit_far_outside_its_band_warns_naming_the_parameter(tmp_path):
-    """Before: hamaker_constant = "4e10 J" gave no warning (a bare 4e10 did), and the run
-    failed with "step size fell below the minimum"."""
+    """A value with a unit far outside its band (hamaker_constant = "4e10 J") warns naming the
+    parameter, as a bare number does, instead of leaving the run to fail on its step size."""
     _, messages = caught(load_scenario, write(
         tmp_path, '[surface_forces]\nhamaker_constant = "4e10 J"\n'))
     assert len(messages) == 1, messages
@@ -36,7 +36,8 @@ def test_a_value_with_a_unit_far_outside_its_band_warns_naming_the_parameter(tmp
 
 
 def test_indent_warns_about_a_bare_radius_as_a_scenario_file_does(tmp_path, capsys):
-    """Before: --radius 3.175 was silently 3.175 m (E* 0.365 instead of 1.39 MPa)."""
+    """`drainage indent --radius 3.175` (3.175 m, giving E* 0.365 instead of 1.39 MPa) warns as
+    a scenario file does."""
     from drainage_model.science.indentation import shull_forward
 
     a = np.linspace(0.2, 1.8, 20) * 54e-6  # the 54 um PDMS coating, E* = 1.39 MPa
@@ -57,7 +58,8 @@ def test_indent_warns_about_a_bare_radius_as_a_scenario_file_does(tmp_path, caps
 
 
 def test_dynamic_distances_beyond_the_range_blame_the_option(capsys, monkeypatch):
-    """Before: --distances "50" failed on apparatus.initial_gap (which the user never set)."""
+    """--distances "50" out of range is blamed on --distances, not on apparatus.initial_gap
+    (which the user never set)."""
     monkeypatch.chdir(EXAMPLES.parent)
     assert cli.main(["dynamic", "examples/fig4b.toml", "--distances", "50", "--frequency",
                      "10 Hz", "--amplitude", "1 nm", "-q"]) == 2
@@ -76,8 +78,8 @@ def test_dynamic_distances_beyond_the_range_blame_the_option(capsys, monkeypatch
 
 
 def test_the_fmu_names_its_drive_velocity_input():
-    """Before: a free sphere (mass, no spring) with the default input blamed
-    "protocol.drive_velocity", a name the FMU does not have."""
+    """A free sphere FMU (mass, no spring) with a nonzero input names its input
+    "drive_velocity", not "protocol.drive_velocity", a name the FMU does not have."""
     from drainage_model.cosim.fmi_support import drainage_parameters, drainage_scenario
 
     values = {p["name"]: p["start"] for p in drainage_parameters()}
@@ -99,8 +101,8 @@ def test_the_fmu_names_its_drive_velocity_input():
 @pytest.mark.parametrize(("name", "rheology"), [("retardation_time", "kelvin_voigt"),
                                                 ("relaxation_time", "standard_linear_solid")])
 def test_fitting_a_viscoelastic_time_on_an_elastic_coating_blames_the_rheology(name, rheology):
-    """Before: "initial retardation_time = ... (the scenario's coating.retardation_time) is
-    outside the plausible range": the start value, not the missing rheology."""
+    """Fitting a viscoelastic time on an elastic coating blames the missing rheology, not the
+    start value ("initial retardation_time = ... is outside the plausible range")."""
     from drainage_model.science.fitting import FitError, MeasuredCurve, fit_curves
 
     curve = MeasuredCurve(np.array([0.0, 1.0]), np.array([1974e-9, 1900e-9]))

@@ -172,7 +172,7 @@ def test_round_trip_toml_scenario_dict_scenario(path, tmp_path):
 # --------------------------------------------------------------------------- file format
 def test_empty_file_is_the_default_named_after_the_file(tmp_path):
     """The Fig. 4b values, but no profile times: those are the built-in scenario's, and as a
-    default they would make any file with end_time < 71.2 s invalid (issue 13, item 7)."""
+    default they would make any file with end_time < 71.2 s invalid."""
     s = load_scenario(write(tmp_path, "", "my_case.toml"))
     d = Scenario.default()
     assert s == dataclasses.replace(d, name="my_case",

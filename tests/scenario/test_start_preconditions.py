@@ -49,7 +49,8 @@ PHASED = ('[protocol]\ndrive_velocity = "0 nm/s"\n'
 
 
 def test_an_oscillation_that_starts_the_gap_closed_is_refused(tmp_path, capsys):
-    """Before: exit 0, "central gap -26.00 nm", contact at 3 us (X(0) = 2 um > h0 = 1974 nm)."""
+    """An oscillation whose phase puts X(0) = 2 um beyond h0 = 1974 nm (the gap closed at the
+    start) is refused naming protocol.oscillation.phase, not run to a negative gap."""
     with pytest.raises(ParameterError) as info:
         load_scenario(write(tmp_path, PHASED))
     err = info.value
@@ -114,7 +115,7 @@ AFM = '[geometry]\nsphere_radius = "10 um"\n[apparatus]\ninitial_gap = "500 nm"\
 
 
 def test_a_colloidal_probe_start_runs_with_a_warning_of_its_error(tmp_path):
-    """Before: R = 10 um, h0 = 500 nm (h0/R = 0.05) was refused ("must be <= 0.01 R")."""
+    """R = 10 um, h0 = 500 nm (h0/R = 0.05) runs, with one warning that states its force error."""
     s, messages = caught(load_scenario, write(tmp_path, AFM))
     assert s.apparatus.initial_gap == pytest.approx(500e-9)
     assert len(messages) == 1, messages
@@ -168,7 +169,7 @@ def test_drainage_run_warns_when_the_gap_leaves_the_range(tmp_path, capsys):
 
 # ------------------------------------------------------------------------------ motor keys
 def test_a_bare_phase_beyond_a_turn_warns_and_names_degrees(tmp_path):
-    """Before: phase = 90 was taken as 90 rad without a word."""
+    """A bare phase = 90 is read as 90 rad with a warning that names degrees."""
     text = '[protocol]\noscillation = {amplitude = "1 nm", frequency = "1 Hz", phase = %s}\n'
     _, messages = caught(load_scenario, write(tmp_path, text % "90"))
     assert len(messages) == 1, messages
@@ -182,8 +183,8 @@ def test_a_bare_phase_beyond_a_turn_warns_and_names_degrees(tmp_path):
 @pytest.mark.parametrize("value", ['"62 nm/s"', "6.2e-08", '"10 nm/s"'])
 @pytest.mark.parametrize("program", ['segments = [{hold = "10 s"}]', 'trajectory = "t.csv"'])
 def test_any_drive_velocity_beside_a_program_is_refused(tmp_path, value, program):
-    """Before: drive_velocity = "62 nm/s" (equal to the default) beside segments was silently
-    ignored; only other values were refused."""
+    """Any drive_velocity beside a motor program is refused, the default's value ("62 nm/s")
+    included."""
     (tmp_path / "t.csv").write_text("time [s],position [nm]\n0,0\n1,10\n", encoding="utf-8")
     path = write(tmp_path, f"[protocol]\ndrive_velocity = {value}\n{program}\n")
     with pytest.raises(ParameterError) as info:

@@ -197,9 +197,9 @@ def test_committed_figures_exist_and_are_small():
 
 
 def test_the_fig6a_time_axis_has_no_kink():
-    """Before: a symlog axis (linthresh 10 s), whose slope jumps by ln 10 at 10 s: every curve
-    of fig6a_vdw.png kinked there. The axis transform must be smooth (slope ratio across any
-    point -> 1)."""
+    """The fig6a time axis is smooth (slope ratio across any point -> 1): a symlog axis
+    (linthresh 10 s) would have its slope jump by ln 10 at 10 s and kink every curve of
+    fig6a_vdw.png there."""
     pytest.importorskip("matplotlib")
     import matplotlib
 

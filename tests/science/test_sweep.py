@@ -224,10 +224,10 @@ def test_dataset_pads_runs_of_different_length():
     assert res.n_failed == 1
 
 
-# ------------------------------------------------------------------------------ issue 13
+# ------------------------------------------------------------------ defaults and profiles
 def test_default_base_fits_any_end_time_and_a_base_file_keeps_its_profiles(tmp_path):
-    """Before: a sweep without ``base`` that shortened the run was refused because of the
-    built-in scenario's profile time (protocol.profile_times[0] = 71.2 s ... <= 10 s)."""
+    """A sweep without ``base`` may shorten the run: the built-in scenario's profile time
+    (71.2 s) does not make ``protocol.end_time = 10 s`` invalid; a base file keeps its profiles."""
     spec = sweep_from_dict({"fixed": {"protocol.end_time": "10 s"}}, root=tmp_path)
     p = spec.scenarios[0].protocol
     assert (p.end_time, p.profile_times) == (10.0, ())
@@ -351,7 +351,7 @@ def test_ctrl_c_during_a_sweep_prints_one_line(tmp_path):
     assert not out.exists()
 
 
-# ---------------------------------------------------------------- issue 13 item 7: scaling
+# ---------------------------------------------------------------------------- scaling
 def test_sweep_csv_has_the_error_estimate_columns(tmp_path):
     """``sweep.csv`` gains ``error_estimate.{central_gap,minimum_gap,profile,force}`` (SI;
     force relative to max |F|): the run's own estimate, NaN for a failed case."""

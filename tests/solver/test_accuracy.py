@@ -184,8 +184,8 @@ def closing_runs():
 
 
 def test_the_output_interval_alone_does_not_move_the_contact_or_the_plan(closing_runs):
-    """Before: 41 nodes and contact at 56.76 s with a 60 s interval, 221 nodes and 56.84 s
-    with 0.5 s. The fine run's steps do not depend on its output times (dense output), so
+    """The output interval (60 s or 0.5 s) changes neither the plan's grid nor the contact
+    time. The fine run's steps do not depend on its output times (dense output), so
     with the same plan the contact time is the same to the last bit in this process."""
     coarse, fine = closing_runs[60.0], closing_runs[0.5]
     assert coarse.contact is not None and fine.contact is not None

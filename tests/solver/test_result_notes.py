@@ -64,8 +64,8 @@ def test_negative_gaps_are_stored_as_zero_with_a_note():
 
 
 def test_a_gap_a_rounding_above_zero_is_stored_as_exactly_zero():
-    """Before: 1.06e-22 m was kept (on a machine where the contact root fell above 0), and
-    the summary printed "1.059e-13 nm"; only values below 0 were clamped."""
+    """A gap a rounding above 0 (1.06e-22 m, where the contact root falls above 0) is stored
+    as exactly 0, as one a rounding below is, so no summary prints "1.059e-13 nm"."""
     res = tiny_result([2e-9, 1e-9, 1.06e-22], [1.06e-22, 5e-10, 1e-9])
     assert res.minimum_gap[-1] == 0.0 and res.central_gap[-1] == 0.0
     assert res.profiles[0].gap[0] == 0.0
@@ -76,7 +76,8 @@ def test_a_gap_a_rounding_above_zero_is_stored_as_exactly_zero():
 
 
 def test_contact_under_prescribed_motion_reports_no_negative_gap():
-    """Before: minimum_gap[-1] = -4.2e-22 m (the contact root found a rounding below 0)."""
+    """Contact under prescribed motion stores no negative gap, even where the contact root
+    lands a rounding below 0 (e.g. -4.2e-22 m)."""
     res = simulate(prescribed(), error_estimate=False)
     assert res.contact is not None
     assert np.all(res.minimum_gap >= 0.0) and np.all(res.central_gap >= 0.0)
@@ -87,7 +88,7 @@ def test_contact_under_prescribed_motion_reports_no_negative_gap():
 
 
 def test_stats_name_the_rtol_without_an_error_estimate():
-    """Before: stats["rtol"] was set only by the accuracy plan (error_estimate=True)."""
+    """stats["rtol"] is set without an error estimate too, not only by the accuracy plan."""
     res = simulate(prescribed("rigid", hs=0.0, end=2.0, nodes=40), error_estimate=False)
     assert res.stats["radial_nodes"] == 40
     from drainage_model.solver.numerics_plan import rtol_for
@@ -100,7 +101,7 @@ def test_stats_name_the_rtol_without_an_error_estimate():
 
 # --------------------------------------------------------------------- unreached profiles
 def test_profiles_after_contact_are_recorded_as_not_reached():
-    """Before: the profiles at 40 s and 59 s were dropped without a word."""
+    """Profiles requested after contact (40 s, 59 s) are recorded as not reached, with a message."""
     res = simulate(prescribed("rigid", hs=0.0, profile_times=(10.0, 40.0, 59.0), nodes=None))
     assert res.contact is not None and res.contact.time < 40.0
     assert [p.time for p in res.profiles] == [10.0]

@@ -356,10 +356,10 @@ def test_two_drainage_instances_are_independent(slave):
 # --------------------------------------------------------------------------------- errors
 # The error contract (drainage_model/cosim/fmi_support.py): pythonfmu 0.7.0 cannot return
 # fmi2Error, and its fmi2Discard from doStep also sets fmi2Terminated, which fmpy.simulate_fmu
-# took for a normal end (a duplicate t = 0 row of NaN, no exception: issue 13, item 2). Errors
-# of the instance are therefore fmi2Fatal (status 4, was 2) from fmi2ExitInitializationMode or
-# the next fmi2DoStep, announced on stderr; only invalid doStep calls that leave the instance
-# usable are still refused with fmi2Discard (status 2).
+# takes for a normal end (a duplicate t = 0 row of NaN, no exception). Errors of the instance
+# are therefore fmi2Fatal (status 4) from fmi2ExitInitializationMode or the next fmi2DoStep,
+# announced on stderr; only invalid doStep calls that leave the instance usable are refused
+# with fmi2Discard (status 2).
 FATAL, DISCARD = 4, 2
 
 
@@ -406,9 +406,9 @@ def _run_script(tmp_path, source: str, *args) -> subprocess.CompletedProcess:
      "or 0); 0 means chosen from numerics.accuracy"),
 ])
 def test_simulate_fmu_with_bad_start_value_raises(fmus, tmp_path, name, value, expected):
-    """Issue 13, item 2: simulate_fmu returned [(0, nan), (0, nan)] silently; now it raises,
-    the reason is on stderr by default, there are no rows at all, and the process exits
-    normally (status 1 of the uncaught exception, not an abort)."""
+    """A bad start value makes simulate_fmu raise (no silent [(0, nan), (0, nan)]): the reason
+    is on stderr by default, there are no rows at all, and the process exits normally (status
+    1 of the uncaught exception, not an abort)."""
     proc = _run_script(tmp_path, _SIMULATE_SCRIPT, fmus["SoftContactDrainage"], name, value)
     assert proc.returncode == 1, (proc.returncode, proc.stderr)
     assert "RESULT" not in proc.stdout
@@ -504,7 +504,7 @@ def test_output_cannot_be_set(slave):
 
 
 # ------------------------------------------------------------------------- process exit
-# Issue 13, item 3: processes that loaded the FMUs aborted at exit now and then ("corrupted
+# Without a guard, processes that load the FMUs abort at exit now and then ("corrupted
 # double-linked list", 134) because pythonfmu 0.7.0 frees a global shared_ptr twice; the FMUs
 # register an atexit hook that releases it once (fmi_support.guard_pythonfmu_exit). The abort
 # hit ~1 run in 200, so a handful of runs cannot show it: they check that the plain scripts
