@@ -1,4 +1,4 @@
-"""Accuracy on request (issue 12): does every run meet ``numerics.accuracy``, is its own error
+"""Accuracy on request: does every run meet ``numerics.accuracy``, is its own error
 estimate honest, and what does it cost?
 
 Run:  python benchmarks/accuracy.py [--accuracies 0.1,0.02] [--scenes fig4b_hs35,thin_11um]

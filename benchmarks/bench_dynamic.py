@@ -1,5 +1,5 @@
 """Dynamic response: cost per distance of the time-domain run against the frequency-domain
-solve (issue 15), side by side in one process, one BLAS thread, and their agreement.
+solve, side by side in one process, one BLAS thread, and their agreement.
 
 Run: ``python benchmarks/bench_dynamic.py``. Half-space (E = 1 MPa, nu = 0.5), R = 10 mm,
 eta = 1 mPa s, f = 10 Hz (D_c = 1.04 um), r_max = R, 301 nodes, amplitude 1e-3 D_c; the time

@@ -9,7 +9,7 @@ of interleaved repeats), warm (elastic matrices cached) and cold (caches off):
   zone grid, companion run and error estimate all included);
 * ``cached``: the same with its numerics plan from the plan cache (a repeated scenario: the
   pilot pair skipped, the run and the estimate as before, bit for bit);
-* ``classic``: the former default, 200-node sinh grid at rtol 1e-6, one run, no estimate.
+* ``classic``: a fixed 200-node sinh grid at rtol 1e-6, one run, no estimate.
 
 Errors: the largest central-gap and contact-zone profile errors (h <= min h + 500 nm at every
 output time) and the force error, against a converged run of our own (zone grid, 800/1600

@@ -3,7 +3,7 @@
 Run:  python benchmarks/bench_sweep_scaling.py [--sweep examples/sweep_thickness.toml]
           [--repeat 3] [--modes inproc,1,2] [--caches warm,cold] [--json out.json]
 
-Issue 13 item 7 (sweeps did not scale). Each measurement runs in a fresh Python process, so
+Does a sweep scale with its workers? Each measurement runs in a fresh Python process, so
 every mode pays its own first imports and starts with an empty in-process elastic LRU:
 
 * ``inproc``: :func:`drainage_model.science.sweep.run_case` on each scenario in a loop, in

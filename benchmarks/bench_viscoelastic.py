@@ -1,4 +1,4 @@
-"""Cost of a viscoelastic coating (issue 16) against the elastic one: Fig. 4b side by side.
+"""Cost of a viscoelastic coating against the elastic one: Fig. 4b side by side.
 
 Run:  python benchmarks/bench_viscoelastic.py [--repeat 7]
 

@@ -1,4 +1,4 @@
-"""Is a run's own error estimate honest on scenarios nobody tuned it for? (issue 12)
+"""Is a run's own error estimate honest on scenarios nobody tuned it for?
 
 Run:  python benchmarks/estimate_honesty.py [--seeds 7,11] [--cases 10] [--accuracy 0.2]
 
@@ -12,7 +12,7 @@ reference (times before a contact window of 100 x the two runs' contact-time dif
 their ratio. The issue asks for measured / estimate <= 1.5 and estimate / measured <= 10 where
 the measured error exceeds 1e-3 nm.
 
-Measured (17 Dec, seeds 7 and 11, 0.2 nm): all 20 cases within the bounds, ratios 0.39-1.30,
+Measured (seeds 7 and 11, 0.2 nm): all 20 cases within the bounds, ratios 0.39-1.30,
 median 0.95. Before the step cap of the accuracy plan (numerics_plan.MIN_STEPS_PER_RUN) two were
 outside, 1.57 (T = 11.9, beta = 0.38, no slip) and 1.55 (T = 0.118, beta = 0.13): runs of ~32
 large steps whose early-time time error (2.3 rtol h) did not scale with the tolerance, so the 4

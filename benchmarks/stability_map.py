@@ -1,10 +1,10 @@
-"""Stability map of the stepping solver across the physical envelope (issue 6).
+"""Stability map of the stepping solver across the physical envelope.
 
 Run:  python benchmarks/stability_map.py [--nodes 200] [--rtol 1e-6] [--out docs/stability_map.png]
       [--quick] [--accuracy 0.1]
 
 ``--accuracy A`` (nm at the Fig. 4b gap h0 = 1974 nm): accuracy-driven numerics instead of a
-fixed grid (issue 12): every case runs with ``numerics.accuracy = A h0 / 1974 nm`` and a contact
+fixed grid: every case runs with ``numerics.accuracy = A h0 / 1974 nm`` and a contact
 zone of 500 nm h0 / 1974 nm (both scaled with h0, as atol is), on the grid and rtol the plan's
 pilot pair chooses.
 

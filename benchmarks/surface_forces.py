@@ -1,4 +1,4 @@
-"""Surface forces and the free sphere: verification numbers and cost (issue 14).
+"""Surface forces and the free sphere: verification numbers and cost.
 
 Run: ``python benchmarks/surface_forces.py`` (about a minute). Prints, against the closed forms
 of :mod:`drainage_model.physics.surface_force_reference`: the Derjaguin vdW and double-layer

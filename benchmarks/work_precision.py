@@ -1,4 +1,4 @@
-"""Work-precision benchmark: our NDF solver against the paper's own algorithm (issue 5).
+"""Work-precision benchmark: our NDF solver against the paper's own algorithm.
 
 Run:  python benchmarks/work_precision.py [--quick] [--repeat 3] [--png docs/work_precision.png]
 

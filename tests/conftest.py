@@ -8,7 +8,7 @@
   test expecting an overflow wraps it in a local ``np.errstate``.
 * Hypothesis: a deterministic ``ci`` profile is the default (``HYPOTHESIS_PROFILE=dev`` for
   random exploration).
-* Elastic disk cache (issue 12): ``DRAINAGE_CACHE_DIR`` is set, before anything is imported
+* Elastic disk cache: ``DRAINAGE_CACHE_DIR`` is set, before anything is imported
   and for subprocesses too, to a fresh temporary directory removed at the end of the session,
   so the suite never reads or writes the user's real cache. A directory rather than ``off``:
   the suite then runs the disk path the way users do (each matrix built once is written, later

@@ -1,4 +1,4 @@
-"""Disk cache of the elastic matrix (issue 12, cold start): once per machine, never wrong.
+"""Disk cache of the elastic matrix (cold start): once per machine, never wrong.
 
 * a matrix served from disk is bit-identical to a fresh build (any ``E``);
 * a damaged, foreign or stale file (truncated, garbage, wrong key, wrong grid, NaN, wrong

@@ -1,4 +1,4 @@
-"""Brent's method of drainage_model.physics.root_finding against scipy.optimize.brentq (issue 12).
+"""Brent's method of drainage_model.physics.root_finding against scipy.optimize.brentq.
 
 The local root finder replaces ``scipy.optimize.brentq`` (0.1 s of import for one call per run)
 in the stretched grid and the contact location. It must be as robust (bracket kept, bisection

@@ -563,7 +563,7 @@ def test_non_utf8_csv_names_file_and_line(tmp_path):
 
 
 def test_examples_of_the_new_physics_load():
-    """The shipped examples beyond the paper's film model (issues 14-16) are valid files."""
+    """The shipped examples beyond the paper's film model are valid files."""
     sf = load_scenario(EXAMPLES / "surface_forces.toml")
     assert sf.surface_forces.hamaker_constant == 4e-19
     assert sf.surface_forces.equilibrium_gap == 5e-10

@@ -1,4 +1,4 @@
-"""Accuracy on request (issue 12): every run estimates its own error and meets the target.
+"""Accuracy on request: every run estimates its own error and meets the target.
 
 The estimate (Richardson against the nested companion grid + the time-tolerance bound, see
 drainage_model/solver/error_estimate.py) is checked against the *measured* error: the

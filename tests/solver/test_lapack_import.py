@@ -1,5 +1,5 @@
 """The stepper's LAPACK routines come from scipy's f2py module without importing
-scipy.linalg (its import is ~0.25 s of a short run, issue 12), and they are scipy's own."""
+scipy.linalg (its import is ~0.25 s of a short run), and they are scipy's own."""
 
 from __future__ import annotations
 

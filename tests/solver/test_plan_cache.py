@@ -1,4 +1,4 @@
-"""Cache of the accuracy-driven numerics plan (issue 12): the pilot pair once per scenario.
+"""Cache of the accuracy-driven numerics plan: the pilot pair once per scenario.
 
 * a plan from memory or from disk is the plan a recomputation gives, bit for bit, and so are
   the runs made with it (and the FMU-style solver rebuilt from the scenario);

@@ -1,4 +1,4 @@
-"""Shortcuts that let a scene pay only for what it needs (issue 5).
+"""Shortcuts that let a scene pay only for what it needs.
 
 * elastic_cache: a cached influence matrix is bit-identical to a freshly built one, for any
   ``E`` (the cache stores ``K E*``), and the LRU memory bound holds.

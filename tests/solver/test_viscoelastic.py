@@ -1,4 +1,4 @@
-"""Viscoelastic coatings (issue 16): the Kelvin-chain layer inside the NDF/Newton system.
+"""Viscoelastic coatings: the Kelvin-chain layer inside the NDF/Newton system.
 
 References: the creep form and its BDF consistency, the energy identity and the first-order
 steady-approach factor Phi(Lambda) of a Kelvin-Voigt layer (Lambda = V tau / D) follow from the

@@ -1,4 +1,4 @@
-"""Stress tests (issue 6): stability map sample, scale invariance, hostile inputs.
+"""Stress tests: stability map sample, scale invariance, hostile inputs.
 
 Every test here is marked ``stress``. The helper module :mod:`envelope` (scenarios from the
 paper's dimensionless groups, the checked run) is shared with ``benchmarks/stability_map.py``,

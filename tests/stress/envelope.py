@@ -1,4 +1,4 @@
-"""Shared machinery of the stability map (issue 6): scenarios from dimensionless groups, a
+"""Shared machinery of the stability map: scenarios from dimensionless groups, a
 checked run of the stepping solver, and the invariants every run must satisfy.
 
 Used by ``tests/stress/`` (a fixed small sample in CI) and by ``benchmarks/stability_map.py``
@@ -15,7 +15,7 @@ so, given ``R``, ``h0``, ``|V|``, ``eta`` and ``nu``: ``delta = T sqrt(R h0)``,
 (``beta = None``: ``k = inf``, prescribed motion), ``h_s = hs_hat h0``. Times are given in
 units of ``tau = h0/|V|``. ``atol`` is scaled with ``h0`` (``atol = ATOL_PER_RTOL rtol h0``) so
 that the error control means the same thing across the map. With ``accuracy_hat`` set the
-numerics are accuracy-driven instead (issue 12): ``numerics.accuracy = accuracy_hat h0``, the
+numerics are accuracy-driven instead: ``numerics.accuracy = accuracy_hat h0``, the
 contact zone ``zone_depth_hat h0`` deep, ``atol = ATOL_PER_ACCURACY accuracy``, and the grid and
 rtol come from :func:`~drainage_model.solver.numerics_plan.plan_numerics` (the pilot pair).
 
@@ -64,8 +64,8 @@ from drainage_model.solver.stepper import DrainageSolver, DrainageSolverError
 ATOL_PER_RTOL = 0.5
 #: Volume conservation bound per unit rtol, relative to pi r_max^2 max(h0, motor travel). The
 #: finite-volume scheme conserves exactly; what remains is the time error of the dense output
-#: inside a step. Measured (13 Dec, benchmarks/stability_map.py, after the pressure term joined
-#: the error norm): <= 39 rtol over the map at 200 nodes, rtol 1e-6 (V x h0 sweep), <= 18 rtol
+#: inside a step. Measured (benchmarks/stability_map.py, with the pressure term in the error
+#: norm): <= 39 rtol over the map at 200 nodes, rtol 1e-6 (V x h0 sweep), <= 18 rtol
 #: at 80 nodes, rtol 1e-5. (With the gap-only norm: up to 1e4 rtol at h0 = 50 um, V <= 10 nm/s,
 #: where the force between steps was off by up to 10 %.)
 VOLUME_TOL_PER_RTOL = 100.0

@@ -1,4 +1,4 @@
-"""Hostile inputs through every door (issue 6): each gets a clear, one-line message that names
+"""Hostile inputs through every door: each gets a clear, one-line message that names
 the parameter. The catalogue is ``docs/hostile_inputs.md`` (door, input, expected answer,
 test); inputs already covered by tests/scenario/test_parameters.py,
 tests/scenario/test_scenario_io.py, tests/test_cli.py, tests/cosim/fmu/ and tests/cosim/ssp/ are

@@ -1,4 +1,4 @@
-"""Scale invariance (issue 6): one dimensionless problem at different scales and in other units
+"""Scale invariance: one dimensionless problem at different scales and in other units
 gives the same dimensionless results.
 
 The model (eq. 1-7) depends on R, h0, V, eta, E*, delta, k, h_s and r_max only through
@@ -7,7 +7,7 @@ hs/h0, nu and r_max/sqrt(R h0), in the variables h/h0, r/sqrt(R h0), t V/h0 and
 F/(eta V R^2/h0). Scaling R, h0, V and eta independently and E, k, delta, h_s, r_max with them
 (:class:`envelope.Case` builds the scenario from the groups) must leave those curves unchanged.
 
-Tolerance: 1e-9 (max abs difference over the run / max abs value). Measured (13 Dec): <= 7e-15
+Tolerance: 1e-9 (max abs difference over the run / max abs value). Measured: <= 7e-15
 for the layered approach, hold, retraction and the prescribed-motion half-space, <= 4e-13 for
 the approach-retract cycle, the rigid wall's contact and the thin-layer operator (the same step
 sequence, rounding only; the same through scenario files in other units), **provided**

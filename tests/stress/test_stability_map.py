@@ -1,4 +1,4 @@
-"""Stability map, CI sample (issue 6): every run across the physical envelope ends cleanly.
+"""Stability map, CI sample: every run across the physical envelope ends cleanly.
 
 Each case runs the stepping solver through :func:`envelope.run_case`, which checks: finite
 outputs, ``min h + h_s > 0`` before a reported contact event, fluid volume (film volume change
@@ -90,8 +90,8 @@ SAMPLE: list[tuple[Case, tuple[str, ...]]] = [
     (with_(BASE, model="rigid", beta=1e4, hs_hat=0.0), OK),
     (with_(BASE, model="half_space", kappa=1e-8, beta=1e-3, hs_hat=0.5, nu=0.0), OK),
     # stiff coatings under prescribed motion without slip: the singular regime at contact
-    # (before 13 Dec these failed 40 % of h0 from contact: a NaN Jacobian from a rejected
-    # trial step past the contact time was kept for all retries; fixed in stepper.py)
+    # (they must fail only next to contact, not 40 % of h0 from it: a NaN Jacobian from a
+    # rejected trial step past the contact time must not be kept for the retries)
     (with_(BASE, model="half_space", kappa=1e-8, beta=None, hs_hat=0.0), SINGULAR),
     (with_(BASE, T=1e-3, kappa=10.0, beta=None, hs_hat=0.0), SINGULAR),
     (with_(BASE, T=1e3, kappa=1e-8, beta=1e4, hs_hat=0.0), SINGULAR),
@@ -127,7 +127,7 @@ def test_map_sample_runs_cleanly(case, allowed):
     _check(run_case(case, wall_limit=20.0), allowed)
 
 
-#: Accuracy-driven numerics (issue 12): numerics.accuracy = 0.5 nm at the Fig. 4b gap, scaled
+#: Accuracy-driven numerics: numerics.accuracy = 0.5 nm at the Fig. 4b gap, scaled
 #: with h0 (the plan's pilot pair chooses the grid and rtol). The same invariants must hold
 #: with the grid and tolerance the planner picks, from its floor (41 nodes, rtol 1e-3) up.
 ACC = Case(accuracy_hat=0.5e-9 / FIG4B["h0"])
@@ -325,7 +325,7 @@ def _fig4b(**groups) -> Scenario:
 
 @pytest.mark.parametrize("E", [10e9, 100e9])
 def test_stiff_coating_prescribed_motion_fails_only_next_to_contact(E):
-    """Regression (found by this map, fixed in stepper.py on 13 Dec): Fig. 4b with [coating]
+    """Regression (found by this map; the fix is in stepper.py): Fig. 4b with [coating]
     model = "half_space", youngs_modulus = "100 GPa"; [fluid] shifted_plane = "0 nm";
     [apparatus] spring_constant = "inf" exited 1 with "step size 2.74e-14 s fell below the
     minimum at t = 18.8404407 s (min gap 805.9 nm)", 40 % of h0 from contact: the trial step to
@@ -351,7 +351,7 @@ def test_stiff_coating_prescribed_motion_fails_only_next_to_contact(E):
 
 @pytest.mark.parametrize("hs", [0.0, 35e-9])
 def test_rigid_prescribed_motion_ends_at_the_contact(hs):
-    """Regression (found by this map, fixed in stepper._integrate_algebraic on 13 Dec): the
+    """Regression (found by this map; the fix is in stepper._integrate_algebraic): the
     stepping solver (the FMU's) on a rigid wall with k = inf returned the first output time
     after the contact (32.00 s, contact at 31.84 s) with the contact pressure: the last row had
     central_gap = -10 nm (h_s = 35 nm), or NaN gap and force (h_s = 0)."""
