@@ -37,7 +37,8 @@ def coarse_file(tmp_path):
 
 
 def test_an_accuracy_miss_is_one_warning_line_on_stderr(coarse_file, capsys):
-    """A missed accuracy target is "NOT met" in the summary and one warning line on stderr (exit 0)."""
+    """A missed accuracy target is "NOT met" in the summary and one warning line on stderr
+    (exit 0)."""
     assert cli.main(["run", str(coarse_file)]) == 0
     out, err = capsys.readouterr()
     assert "NOT met" in out

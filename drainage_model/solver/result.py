@@ -73,12 +73,13 @@ class ErrorEstimate:
     ``minimum_gap`` and of the ``profile`` h(r, t) at the grid nodes of the contact zone (h <=
     min h + ``numerics.contact_zone_depth``, 500 nm by default), compared at the samples (up
     to 200 of the first run's accepted steps, plus the output and profile times; m); of the
-    ``force`` at the output times, relative to the largest |force| of the run; the ``accuracy`` asked for (m) and
-    whether it was ``met`` (``profile <= accuracy``); the ``method`` (``"richardson"``: a
-    companion run on every second node at ``companion_rtol``; ``"exact_rigid_ode"``: the rigid
-    shortcut; ``"rigid_first_order"``: the rigid wall's ODE for a coating too stiff to matter
-    at the accuracy, the estimate its first-order bound on the neglected deformation), the
-    companion's node count and the two time tolerances."""
+    ``force`` at the output times, relative to the largest |force| of the run; the
+    ``accuracy`` asked for (m) and whether it was ``met`` (``profile <= accuracy``); the
+    ``method`` (``"richardson"``: a companion run on every second node at
+    ``companion_rtol``; ``"exact_rigid_ode"``: the rigid shortcut; ``"rigid_first_order"``:
+    the rigid wall's ODE for a coating too stiff to matter at the accuracy, the estimate its
+    first-order bound on the neglected deformation), the companion's node count and the two
+    time tolerances."""
 
     central_gap: float
     minimum_gap: float
