@@ -518,7 +518,7 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
-    """``drainage build-fmus``: build the three FMI 2.0 co-simulation FMUs with pythonfmu."""
+    """``drainage build-fmus``: build the four FMI 2.0 co-simulation FMUs with pythonfmu."""
     from .cosim.fmu_build import build_fmus
 
     paths = build_fmus(args.output)

@@ -1,6 +1,7 @@
-"""FMU-side helpers shared by the three pythonfmu slaves in ``fmu_src/``.
+"""FMU-side helpers shared by the four pythonfmu slaves in ``fmu_src/``.
 
-The slaves (``SoftContactDrainage``, ``DriveMotor``, ``CantileverSpring``) are thin adapters.
+The slaves (``SoftContactDrainage``, ``DriveMotor``, ``CantileverSpring``, ``SphereInertia``)
+are thin adapters.
 Everything they have in common lives here, inside the package, because pythonfmu bundles
 every extra module of an FMU into its ``resources/`` folder and module names are global in a
 process: a helper module next to the slave scripts would be imported once and shared by
