@@ -521,8 +521,8 @@ def cmd_show(args: argparse.Namespace) -> int:
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
-    """``drainage build-fmus``: build the co-simulation FMUs (FMI 2.0 with pythonfmu, or FMI
-    3.0 with pythonfmu3 for ``--fmi-version 3``)."""
+    """``drainage build-fmus``: build the co-simulation FMUs (the four FMI 2.0 FMUs with
+    pythonfmu, or the three FMI 3.0 FMUs with pythonfmu3 for ``--fmi-version 3``)."""
     from .cosim.fmu_build import build_fmus
 
     paths = build_fmus(args.output, fmi_version=args.fmi_version)
@@ -1107,10 +1107,11 @@ def build_parser() -> argparse.ArgumentParser:
     show.set_defaults(func=cmd_show)
 
     fmus = sub.add_parser("build-fmus", help="build the co-simulation FMUs (FMI 2.0 or 3.0)",
-                          description="Build SoftContactDrainage.fmu, DriveMotor.fmu and "
-                                      "CantileverSpring.fmu (pythonfmu, state handling on) "
-                                      "into DIR and validate them with fmpy; with "
-                                      "--fmi-version 3 as FMI 3.0 FMUs (pythonfmu3).")
+                          description="Build SoftContactDrainage.fmu, DriveMotor.fmu, "
+                                      "CantileverSpring.fmu and SphereInertia.fmu (FMI 2.0, "
+                                      "pythonfmu, state handling on) into DIR and validate "
+                                      "them with fmpy; with --fmi-version 3 the first three "
+                                      "as FMI 3.0 FMUs (pythonfmu3).")
     fmus.add_argument("-o", "--output", metavar="DIR", default="build/fmu",
                       help="output folder (default: build/fmu)")
     fmus.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
