@@ -100,6 +100,8 @@ class GuardedSlave3(SlaveStateMixin, Fmi3Slave):
         self._inputs: dict[str, Any] = {}
         self._kinds: dict[str, str] = {}
         self._outputs: list[str] = []
+        #: output -> the inputs it depends on directly (written as ``dependencies``)
+        self._dependencies: dict[str, tuple[str, ...]] = {}
         self._units: set[str] = {"s"}
         # FMI 3.0 wants exactly one independent variable
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
@@ -137,9 +139,11 @@ class GuardedSlave3(SlaveStateMixin, Fmi3Slave):
 
     def add_output(self, name: str, kind: str, getter: Callable[[], Any], description: str, *,
                    unit: str | None = None, depends_on: Iterable[str] = ()) -> None:
-        """An output computed by ``getter`` (Float64 outputs read NaN once failed)."""
+        """An output computed by ``getter`` (Float64 outputs read NaN once failed);
+        ``depends_on``: the inputs it depends on directly (none: no direct feedthrough)."""
         self._kinds[name] = kind
         self._outputs.append(name)
+        self._dependencies[name] = tuple(depends_on)
         variability = (Fmi3Variability.continuous if kind == "Real"
                        else Fmi3Variability.discrete)
         if kind == "Real":
@@ -196,7 +200,15 @@ class GuardedSlave3(SlaveStateMixin, Fmi3Slave):
     def to_xml(self, model_options: dict[str, str] = dict()):  # noqa: B006 (upstream)
         self.register_units([Unit(u, **UNIT_DEFINITIONS[u]) for u in UNIT_DEFINITIONS
                              if u in self._units])
-        return super().to_xml(model_options)
+        root = super().to_xml(model_options)
+        # declare the direct feedthrough of the scalar outputs (absent = depends on every input)
+        vr = {v.name: v.value_reference for v in self.vars.values()}
+        by_vr = {str(vr[name]): deps for name, deps in self._dependencies.items()}
+        for node in root.find("ModelStructure").iter("Output"):
+            deps = by_vr.get(node.get("valueReference"))
+            if deps is not None:
+                node.set("dependencies", " ".join(str(vr[d]) for d in deps))
+        return root
 
     # -- values with guards -------------------------------------------------------------------
 

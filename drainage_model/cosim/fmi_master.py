@@ -78,6 +78,22 @@ def communication_points(t0: float, t_end: float, h: float) -> np.ndarray:
     return t
 
 
+def open_instance(component: Component, debug_logging: bool) -> Any:
+    """The unit adapter for ``component.fmu`` chosen by its model description's fmiVersion:
+    :class:`_Instance` (FMI 2.0) or :class:`~drainage_model.cosim.fmi3_instance.Fmi3Instance`."""
+    from fmpy import read_model_description
+
+    version = read_model_description(str(component.fmu)).fmiVersion
+    if version.startswith("3."):
+        from .fmi3_instance import Fmi3Instance
+
+        return Fmi3Instance(component, debug_logging)
+    if version.startswith("2."):
+        return _Instance(component, debug_logging)
+    raise ValueError(f"{component.name}: fmiVersion {version!r} of {component.fmu} is not "
+                     "supported (valid: 2.0, 3.0)")
+
+
 class _Instance:
     """An instantiated FMU with value references by name and a message log."""
 
@@ -92,6 +108,7 @@ class _Instance:
         )
 
         self.name = component.name
+        self.api = "fmi2"
         self.messages: list[str] = []
         self.unzipdir = extract(str(component.fmu))
         md = read_model_description(self.unzipdir)
@@ -255,6 +272,8 @@ class CouplingMaster:
     def _call(self, inst: _Instance, what: str, func, *args):
         from fmpy.fmi1 import FMICallException
 
+        if what.startswith("fmi2"):  # name the function of the unit's FMI version
+            what = getattr(inst, "api", "fmi2") + what[4:]
         try:
             return func(*args)
         except FMICallException as exc:
@@ -268,7 +287,7 @@ class CouplingMaster:
             if comp.name in self._instances:
                 raise ValueError(f"duplicate component name {comp.name!r}")
             self._instances[comp.name] = (comp.fmu(comp.name) if callable(comp.fmu)
-                                          else _Instance(comp, self.debug_logging))
+                                          else open_instance(comp, self.debug_logging))
         for comp in self.components:
             inst = self._instances[comp.name]
             self._call(inst, "fmi2SetupExperiment/EnterInitializationMode", inst.setup,

@@ -39,3 +39,12 @@ def drainage_fmu2(tmp_path_factory) -> Path:
     from drainage_model.cosim.fmu_build import build_fmus
 
     return build_fmus(tmp_path_factory.mktemp("fmu2"), ["SoftContactDrainage"])[0]
+
+
+@pytest.fixture(scope="session")
+def fmus2(tmp_path_factory, drainage_fmu2) -> dict[str, Path]:
+    """``{name: path}`` of the FMI 2.0 SoftContactDrainage, DriveMotor and CantileverSpring."""
+    from drainage_model.cosim.fmu_build import build_fmus
+
+    paths = build_fmus(tmp_path_factory.mktemp("fmu2_units"), ["DriveMotor", "CantileverSpring"])
+    return {"SoftContactDrainage": drainage_fmu2, **{p.stem: p for p in paths}}
