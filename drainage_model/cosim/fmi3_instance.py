@@ -20,12 +20,13 @@ FMI 3.0 differences handled here:
 from __future__ import annotations
 
 import math
-import shutil
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
+
+from .fmu_unit import FmuUnitBase
 
 __all__ = ["Fmi3Instance", "SimulationTerminated"]
 
@@ -41,7 +42,7 @@ class SimulationTerminated(FMICallException):
         self.function, self.status = function, 0
 
 
-class Fmi3Instance:
+class Fmi3Instance(FmuUnitBase):
     """An instantiated FMI 3.0 co-simulation FMU with value references by name and a log."""
 
     #: prefix of the FMI function names in the masters' error messages
@@ -81,12 +82,6 @@ class Fmi3Instance:
         self.instantiated = False
         self.fmu.instantiate(loggingOn=debug_logging, logMessage=logger)
         self.instantiated = True
-
-    def var(self, name: str):
-        try:
-            return self.variables[name]
-        except KeyError:
-            raise KeyError(f"{self.name} has no variable {name!r}") from None
 
     def kind(self, name: str) -> str:
         """FMI type of ``name`` in the FMI 2.0 names ("Real", "Integer", "Boolean", ...)."""
@@ -189,24 +184,3 @@ class Fmi3Instance:
         self.step_flags = self.fmu.doStep(t, h)
         if self.step_flags[1]:
             raise SimulationTerminated("fmi3DoStep")
-
-    def get_state(self) -> Any:
-        return self.fmu.getFMUState()
-
-    def set_state(self, state: Any) -> None:
-        self.fmu.setFMUState(state)
-
-    def free_state(self, state: Any) -> None:
-        self.fmu.freeFMUState(state)
-
-    def close(self) -> None:
-        try:
-            if self.instantiated:
-                try:
-                    self.fmu.terminate()
-                except Exception:
-                    pass
-                self.fmu.freeInstance()
-                self.instantiated = False
-        finally:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)

@@ -1,8 +1,12 @@
-"""A small fixed-step Jacobi co-simulation master over :class:`fmpy.fmi2.FMU2Slave`.
+"""A small fixed-step Jacobi co-simulation master over :class:`fmpy.fmi2.FMU2Slave` and
+:class:`fmpy.fmi3.FMU3Slave`.
 
 Used by the FMU tests and benchmarks to couple DriveMotor -> SoftContactDrainage ->
-CantileverSpring -> DriveMotor; it works for any FMI 2.0 co-simulation FMUs whose
-connections join outputs to inputs of the same type.
+CantileverSpring -> DriveMotor; it works for any FMI 2.0 or FMI 3.0 co-simulation FMUs (mixed
+freely, each driven by the adapter its model description's ``fmiVersion`` selects, see
+:func:`open_instance`) whose connections join outputs to inputs of the same type. The protocol
+below names the FMI 2.0 calls; an FMI 3.0 unit has no ``SetupExperiment`` (the start time goes
+to ``fmi3EnterInitializationMode``, see :mod:`drainage_model.cosim.fmi3_instance`).
 
 Protocol (communication points ``t_k = t_0 + k h`` computed as products, never by
 accumulation; ``N = round((t_end - t_0) / h)``)::
@@ -33,13 +37,14 @@ logged.
 from __future__ import annotations
 
 import math
-import shutil
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .fmu_unit import FmuUnitBase
 
 __all__ = ["Component", "CouplingMaster", "JacobiMaster", "MasterError",
            "communication_points"]
@@ -94,7 +99,7 @@ def open_instance(component: Component, debug_logging: bool) -> Any:
                      "supported (valid: 2.0, 3.0)")
 
 
-class _Instance:
+class _Instance(FmuUnitBase):
     """An instantiated FMU with value references by name and a message log."""
 
     def __init__(self, component: Component, debug_logging: bool):
@@ -148,12 +153,6 @@ class _Instance:
         if debug_logging:
             self.fmu.setDebugLogging(True, [])
 
-    def var(self, name: str):
-        try:
-            return self.variables[name]
-        except KeyError:
-            raise KeyError(f"{self.name} has no variable {name!r}") from None
-
     def get(self, names: Sequence[str]) -> list[Any]:
         """Values of ``names`` (one call per type)."""
         out: list[Any] = [None] * len(names)
@@ -204,30 +203,9 @@ class _Instance:
     def do_step(self, t: float, h: float) -> None:
         self.fmu.doStep(t, h)
 
-    def get_state(self) -> Any:
-        return self.fmu.getFMUState()
-
-    def set_state(self, state: Any) -> None:
-        self.fmu.setFMUState(state)
-
-    def free_state(self, state: Any) -> None:
-        self.fmu.freeFMUState(state)
-
     def kind(self, name: str) -> str:
         """FMI type of variable ``name`` ("Real", "Integer", "Boolean", ...)."""
         return self.var(name).type
-
-    def close(self) -> None:
-        try:
-            if self.instantiated:
-                try:
-                    self.fmu.terminate()
-                except Exception:
-                    pass
-                self.fmu.freeInstance()
-                self.instantiated = False
-        finally:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
 class CouplingMaster:
