@@ -112,3 +112,42 @@ def test_fmi3_bad_parameter_names_the_component_and_the_log(fmus3):
     text = str(info.value)
     assert text.startswith("drainage: fmi3ExitInitializationMode")
     assert "fluid.viscosity" in text and "-1.0" in text
+
+
+def test_fmi3_units_declare_their_feedthrough(fmus3):
+    """The adaptive master reads the direct dependencies: the spring's outputs depend on the
+    force, the motor's on the stop request, the drainage outputs on no input."""
+    from drainage_model.cosim.fmi3_instance import Fmi3Instance
+
+    expected = {"CantileverSpring": {"deflection": ("hydrodynamic_force",)},
+                "DriveMotor": {"drive_velocity": ("stop_request",), "motor_position": ()},
+                "SoftContactDrainage": {"central_gap": (), "hydrodynamic_force": ()}}
+    for name, deps in expected.items():
+        inst = Fmi3Instance(Component(name, fmus3[name]), debug_logging=False)
+        try:
+            for output, inputs in deps.items():
+                assert inst.dependencies[output] == inputs, (name, output)
+            assert inst.kind(inst.outputs[0]) in ("Real", "Boolean")
+        finally:
+            inst.close()
+
+
+def test_terminate_request_is_a_master_error_naming_the_component():
+    """``fmi3DoStep`` returning ``terminateSimulation`` = true stops the master with the
+    component, the call, the time and the log (a stand-in slave: our FMUs never ask)."""
+    from drainage_model.cosim.fmi3_instance import Fmi3Instance
+
+    class Slave:
+        def doStep(self, t, h):
+            return (False, True, False, t)
+
+    unit = Fmi3Instance.__new__(Fmi3Instance)
+    unit.name, unit.api, unit.messages, unit.fmu = "plant", "fmi3", ["limit reached"], Slave()
+    master = JacobiMaster([], [])
+    master.time = 2.5
+    with pytest.raises(MasterError) as info:
+        master._call(unit, "fmi2DoStep", unit.do_step, 2.5, 0.5)
+    text = str(info.value)
+    assert text.startswith("plant: fmi3DoStep at t = 2.5 s failed: fmi3DoStep asked to "
+                           "terminate the simulation")
+    assert "limit reached" in text
