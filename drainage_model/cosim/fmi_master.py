@@ -1,8 +1,12 @@
-"""A small fixed-step Jacobi co-simulation master over :class:`fmpy.fmi2.FMU2Slave`.
+"""A small fixed-step Jacobi co-simulation master over :class:`fmpy.fmi2.FMU2Slave` and
+:class:`fmpy.fmi3.FMU3Slave`.
 
 Used by the FMU tests and benchmarks to couple DriveMotor -> SoftContactDrainage ->
-CantileverSpring -> DriveMotor; it works for any FMI 2.0 co-simulation FMUs whose
-connections join outputs to inputs of the same type.
+CantileverSpring -> DriveMotor; it works for any FMI 2.0 or FMI 3.0 co-simulation FMUs (mixed
+freely, each driven by the adapter its model description's ``fmiVersion`` selects, see
+:func:`open_instance`) whose connections join outputs to inputs of the same type. The protocol
+below names the FMI 2.0 calls; an FMI 3.0 unit has no ``SetupExperiment`` (the start time goes
+to ``fmi3EnterInitializationMode``, see :mod:`drainage_model.cosim.fmi3_instance`).
 
 Protocol (communication points ``t_k = t_0 + k h`` computed as products, never by
 accumulation; ``N = round((t_end - t_0) / h)``)::
@@ -33,13 +37,14 @@ logged.
 from __future__ import annotations
 
 import math
-import shutil
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .fmu_unit import FmuUnitBase
 
 __all__ = ["Component", "CouplingMaster", "JacobiMaster", "MasterError",
            "communication_points"]
@@ -78,7 +83,23 @@ def communication_points(t0: float, t_end: float, h: float) -> np.ndarray:
     return t
 
 
-class _Instance:
+def open_instance(component: Component, debug_logging: bool) -> Any:
+    """The unit adapter for ``component.fmu`` chosen by its model description's fmiVersion:
+    :class:`_Instance` (FMI 2.0) or :class:`~drainage_model.cosim.fmi3_instance.Fmi3Instance`."""
+    from fmpy import read_model_description
+
+    version = read_model_description(str(component.fmu)).fmiVersion
+    if version.startswith("3."):
+        from .fmi3_instance import Fmi3Instance
+
+        return Fmi3Instance(component, debug_logging)
+    if version.startswith("2."):
+        return _Instance(component, debug_logging)
+    raise ValueError(f"{component.name}: fmiVersion {version!r} of {component.fmu} is not "
+                     "supported (valid: 2.0, 3.0)")
+
+
+class _Instance(FmuUnitBase):
     """An instantiated FMU with value references by name and a message log."""
 
     def __init__(self, component: Component, debug_logging: bool):
@@ -92,6 +113,7 @@ class _Instance:
         )
 
         self.name = component.name
+        self.api = "fmi2"
         self.messages: list[str] = []
         self.unzipdir = extract(str(component.fmu))
         md = read_model_description(self.unzipdir)
@@ -130,12 +152,6 @@ class _Instance:
         self.instantiated = True
         if debug_logging:
             self.fmu.setDebugLogging(True, [])
-
-    def var(self, name: str):
-        try:
-            return self.variables[name]
-        except KeyError:
-            raise KeyError(f"{self.name} has no variable {name!r}") from None
 
     def get(self, names: Sequence[str]) -> list[Any]:
         """Values of ``names`` (one call per type)."""
@@ -187,30 +203,9 @@ class _Instance:
     def do_step(self, t: float, h: float) -> None:
         self.fmu.doStep(t, h)
 
-    def get_state(self) -> Any:
-        return self.fmu.getFMUState()
-
-    def set_state(self, state: Any) -> None:
-        self.fmu.setFMUState(state)
-
-    def free_state(self, state: Any) -> None:
-        self.fmu.freeFMUState(state)
-
     def kind(self, name: str) -> str:
         """FMI type of variable ``name`` ("Real", "Integer", "Boolean", ...)."""
         return self.var(name).type
-
-    def close(self) -> None:
-        try:
-            if self.instantiated:
-                try:
-                    self.fmu.terminate()
-                except Exception:
-                    pass
-                self.fmu.freeInstance()
-                self.instantiated = False
-        finally:
-            shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
 class CouplingMaster:
@@ -255,6 +250,8 @@ class CouplingMaster:
     def _call(self, inst: _Instance, what: str, func, *args):
         from fmpy.fmi1 import FMICallException
 
+        if what.startswith("fmi2"):  # name the function of the unit's FMI version
+            what = getattr(inst, "api", "fmi2") + what[4:]
         try:
             return func(*args)
         except FMICallException as exc:
@@ -268,7 +265,7 @@ class CouplingMaster:
             if comp.name in self._instances:
                 raise ValueError(f"duplicate component name {comp.name!r}")
             self._instances[comp.name] = (comp.fmu(comp.name) if callable(comp.fmu)
-                                          else _Instance(comp, self.debug_logging))
+                                          else open_instance(comp, self.debug_logging))
         for comp in self.components:
             inst = self._instances[comp.name]
             self._call(inst, "fmi2SetupExperiment/EnterInitializationMode", inst.setup,
