@@ -1066,20 +1066,28 @@ def _positive_int(text: str) -> int:
     return n
 
 
+class _VersionAction(argparse.Action):
+    """``--version``: the package's one version source, read only when asked (importing
+    ``importlib.metadata`` costs every other command's start-up)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help="show the program's version number and exit"):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from .scenario.package_version import package_version
+
+        parser.exit(message=f"drainage-model {package_version()}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with one subparser per command."""
-    try:
-        from importlib.metadata import version
-
-        ver = version("drainage-model")
-    except Exception:
-        ver = "unknown"
     parser = argparse.ArgumentParser(
         prog=PROG,
         description="Stratified elastohydrodynamic drainage of a soft, slippery contact "
                     "(Wang & Frechette 2018).",
     )
-    parser.add_argument("--version", action="version", version=f"drainage-model {ver}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     run = sub.add_parser("run", help="simulate a scenario and print a summary",

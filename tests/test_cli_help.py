@@ -38,3 +38,14 @@ def test_help_of_every_command(command, capsys):
     out = capsys.readouterr().out
     assert out.startswith("usage: drainage " + " ".join(command)), out[:200]
     assert "-h, --help" in out
+
+
+def test_version_is_the_package_version(capsys):
+    """``drainage --version`` reads the one version source (package metadata)."""
+    from drainage_model.scenario.package_version import package_version
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--version"])
+    assert exc.value.code == 0
+    out = capsys.readouterr()
+    assert (out.out + out.err).strip() == f"drainage-model {package_version()}"
