@@ -524,7 +524,9 @@ def table(rows: list[Trials], commands: list[str]) -> str:
         "sections' last trials, stored in `docs/reliability_trials.json`; `--trials` sets "
         "the counts). The trials above came from:",
         "",
-        "```",
+        "<!-- not-run: the trials take minutes; tests/science/test_sweep_resume.py runs "
+        "short ones -->",
+        "```sh",
         *commands,
         "```",
         "",
@@ -548,7 +550,7 @@ def table(rows: list[Trials], commands: list[str]) -> str:
         "scheduler, a full disk) keeps that directory, says how many cases it kept and "
         "prints the command that finishes it:",
         "",
-        "```",
+        "```text",
         "drainage: interrupted: kept 7 of 12 cases in out; resume with: drainage sweep "
         "sweep.toml --output out --resume",
         "```",
