@@ -466,6 +466,9 @@ def test_contact_summary_prints_no_negative_gap(tmp_path, capsys):
     rows = {line.split("  ")[1].strip(): line for line in out.splitlines()
             if line.startswith("  ")}
     assert "contact" in rows and rows["contact"].split()[1] == "at"
+    # the contact time carries the run's own estimate of its error ("at t = 57.91 s ± 2.5 s")
+    when = rows["contact"].split("at t =", 1)[1].split(",")[0].split()
+    assert when[1] == "s" and when[2] == "±" and float(when[3]) > 0 and when[4] == "s", when
     # the value, not its "± error"; parsed as a number (an exponent's minus is no negative gap)
     for row in ("minimum gap", "central gap"):
         value = rows[row].split(row, 1)[1].split("±")[0].split(" at r")[0].split()

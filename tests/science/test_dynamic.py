@@ -160,3 +160,43 @@ def test_a_spring_far_softer_than_the_contact_is_refused_with_a_reason():
     with pytest.raises(RuntimeError, match="far softer than the contact"):
         dynamic_response(_scenario("rigid", 101, spring=0.05), frequency=F, amplitude=2e-9,
                          distances=[100e-9])
+
+
+@pytest.mark.parametrize("model", ["layered", "half_space"])
+def test_the_plot_draws_half_space_references_only_for_a_half_space(model, tmp_path,
+                                                                    monkeypatch):
+    """The half-space asymptotes belong to a half-space; a layered coating's plot shows its
+    data and the rigid-wall law only, with axes set by the data."""
+    matplotlib = pytest.importorskip("matplotlib")
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from drainage_model.science.dynamic import plot_dynamic
+
+    axes = []
+    subplots = plt.subplots
+
+    def spy(*args, **kwargs):
+        fig, ax = subplots(*args, **kwargs)
+        axes.append(ax)
+        return fig, ax
+
+    monkeypatch.setattr(plt, "subplots", spy)
+    coating = (Coating(model="half_space", youngs_modulus=1e6, poisson_ratio=0.5)
+               if model == "half_space" else
+               Coating(model="layered", thickness=20e-6, youngs_modulus=1e6,
+                       poisson_ratio=0.5))
+    sc = Scenario(geometry=Geometry(sphere_radius=R), coating=coating,
+                  fluid=Fluid(viscosity=ETA, shifted_plane=0.0),
+                  apparatus=Apparatus(spring_constant=math.inf, initial_gap=100e-9),
+                  numerics=Numerics(outer_radius=R, radial_nodes=60))
+    resp = dynamic_response(sc, frequency=F, amplitude=0.1e-9, distances=[50e-9, 200e-9],
+                            method="frequency", error_estimate=False)
+    plot_dynamic(resp, tmp_path / "dynamic.png")
+    assert (tmp_path / "dynamic.png").is_file()
+    labels = [line.get_label() for line in axes[-1].get_lines()]
+    assert any("half-space" in s for s in labels) is (model == "half_space"), labels
+    data = np.concatenate((resp.column("G_loss"), resp.column("G_storage")))
+    data = data[data > 0]
+    low, high = axes[-1].get_ylim()
+    assert low <= data.min() and data.max() <= high and high / low < 1e4 * data.max() / data.min()
