@@ -337,7 +337,7 @@ def test_broken_pipe_inside_a_command_is_quiet(monkeypatch, capsys):
     def broken(args):
         raise BrokenPipeError(32, "Broken pipe")
 
-    monkeypatch.setattr(cli, "cmd_show", broken)
+    monkeypatch.setattr(cli.show, "cmd_show", broken)
     assert cli.main(["show"]) == cli.EXIT_BROKEN_PIPE == 141
     assert capsys.readouterr().err == ""
 
@@ -394,7 +394,7 @@ def test_error_lines_have_no_numpy_reprs(monkeypatch, capsys):
     def fails(args):
         raise cli.CommandError(f"x = {np.float64(-5e-09)!r} is invalid")
 
-    monkeypatch.setattr(cli, "cmd_show", fails)
+    monkeypatch.setattr(cli.show, "cmd_show", fails)
     assert cli.main(["show"]) == 2
     assert capsys.readouterr().err == "drainage: error: x = -5e-09 is invalid\n"
 
