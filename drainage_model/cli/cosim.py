@@ -10,6 +10,7 @@ from pathlib import Path
 from ..scenario.units import format_quantity
 from .common import EXIT_OK, EXIT_SOLVER_FAILED, CommandError
 from .options import shared_options
+from .output import OutputDir
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
@@ -17,7 +18,8 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     pythonfmu, or the three FMI 3.0 FMUs with pythonfmu3 for ``--fmi-version 3``)."""
     from ..cosim.fmu_build import build_fmus
 
-    paths = build_fmus(args.output, fmi_version=args.fmi_version)
+    with OutputDir(args.output) as out:  # a failed or interrupted build leaves nothing
+        paths = build_fmus(out.make(), fmi_version=args.fmi_version)
     if not args.quiet:
         for path in paths:
             print(f"wrote {path}")
@@ -28,10 +30,13 @@ def cmd_build_ssp(args: argparse.Namespace) -> int:
     """``drainage build-ssp``: pack the SSP systems (building missing FMUs first)."""
     from ..cosim.ssp_build import build_ssp
 
-    try:
-        paths = build_ssp(args.output, args.fmu_dir)
-    except RuntimeError as exc:
-        raise CommandError(str(exc).splitlines()[0], EXIT_SOLVER_FAILED) from None
+    fmu_dir = Path(args.fmu_dir) if args.fmu_dir is not None else Path(args.output).parent / "fmu"
+    # a failed or interrupted build leaves nothing of its own (FMUs it built included)
+    with OutputDir(args.output) as out, OutputDir(fmu_dir) as fmus:
+        try:
+            paths = build_ssp(out.make(), fmus.make())
+        except RuntimeError as exc:
+            raise CommandError(str(exc).splitlines()[0], EXIT_SOLVER_FAILED) from None
     if not args.quiet:
         for path in paths:
             print(f"wrote {path}")
@@ -58,9 +63,8 @@ def cmd_cosim(args: argparse.Namespace) -> int:
         if not (tolerance > 0 and math.isfinite(tolerance)):
             raise CommandError(f"--tolerance = {args.tolerance!r} is invalid: must be a "
                                f"number > 0 (relative coupling tolerance, e.g. 1e-4)")
-    out_dir = Path(args.output) if args.output is not None else None
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)  # fail before a long run, not after
+    out = OutputDir(args.output)
+    out.check()  # fail before a long run, not after; create the directory only to write
     try:
         if step is None:
             step = read_system(args.ssp, args.parameter_set).step_hint or 0.1
@@ -77,12 +81,13 @@ def cmd_cosim(args: argparse.Namespace) -> int:
         raise CommandError(f"co-simulation failed: {str(exc).splitlines()[0]}",
                            EXIT_SOLVER_FAILED) from None
     written = []
-    if out_dir is not None:
+    if out.root is not None:
         from ..scenario.csv_io import write_timeseries
 
-        path = out_dir / "timeseries.csv"
-        write_timeseries(result, path)
-        written.append(str(path))
+        with out:  # a failed or interrupted write leaves nothing of its own
+            path = out.file("timeseries.csv")
+            write_timeseries(result, path)
+            written.append(str(path))
     if not args.quiet:
         stop_at = result.motor_stop_time
         rows = [("system", f"{result.system} (parameter set {result.parameter_set})"),

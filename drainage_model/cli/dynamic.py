@@ -102,7 +102,7 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
             raise CommandError(str(exc)) from None
     written = []
     if out.root is not None:
-        try:
+        with out:  # a failed or interrupted write leaves nothing of its own
             for resp in responses:
                 tag = "" if len(freqs) == 1 else f"_{resp.frequency:g}Hz"
                 write_dynamic_csv(resp, out.file(f"dynamic{tag}.csv"))
@@ -110,9 +110,6 @@ def cmd_dynamic(args: argparse.Namespace) -> int:
                 if args.plot:
                     plot_dynamic(resp, out.file(f"dynamic{tag}.png"))
                     written.append(f"dynamic{tag}.png")
-        except BaseException:
-            out.rollback()
-            raise
     if not args.quiet:
         for resp in responses:
             print(f"{resp.method} domain, f = {resp.frequency:g} Hz, motor amplitude "

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from .common import EXIT_OK, CommandError
 from .options import shared_options
+from .output import OutputDir
 
 
 def cmd_examples(args: argparse.Namespace) -> int:
@@ -28,11 +29,12 @@ def cmd_examples(args: argparse.Namespace) -> int:
         raise CommandError(f"{clashes[0]} exists and differs from the shipped "
                            f"{clashes[0].name} ({len(clashes)} such file(s) in {out}); "
                            "use --force to overwrite")
-    out.mkdir(parents=True, exist_ok=True)
-    for path in files:
-        (out / path.name).write_bytes(path.read_bytes())
-        if not args.quiet:
-            print(f"wrote {out / path.name}")
+    with OutputDir(out) as output:  # a failed or interrupted copy leaves nothing of its own
+        output.check()
+        for path in files:
+            output.file(path.name).write_bytes(path.read_bytes())
+            if not args.quiet:
+                print(f"wrote {out / path.name}")
     return EXIT_OK
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from .common import EXIT_OK, EXIT_SOLVER_FAILED, CommandError, positive_int, require
 from .options import shared_options
+from .output import OutputDir
 
 
 def cmd_figures(args: argparse.Namespace) -> int:
@@ -15,15 +16,15 @@ def cmd_figures(args: argparse.Namespace) -> int:
     from ..science.figures import facts_json, make_figures
     from ..solver.stepper import DrainageSolverError
 
-    out = Path(args.output)
-    out.mkdir(parents=True, exist_ok=True)
     log = None if args.quiet else print
-    try:
-        fs = make_figures(out, args.only or None, radial_nodes=args.radial_nodes, log=log)
-    except DrainageSolverError as exc:
-        raise CommandError(f"solver failed: {exc}", EXIT_SOLVER_FAILED) from None
-    if args.facts is not None:
-        Path(args.facts).write_text(facts_json(fs.facts) + "\n", encoding="utf-8")
+    with OutputDir(args.output) as output:  # a failed or interrupted run leaves nothing
+        out = output.make()
+        try:
+            fs = make_figures(out, args.only or None, radial_nodes=args.radial_nodes, log=log)
+        except DrainageSolverError as exc:
+            raise CommandError(f"solver failed: {exc}", EXIT_SOLVER_FAILED) from None
+        if args.facts is not None:
+            Path(args.facts).write_text(facts_json(fs.facts) + "\n", encoding="utf-8")
     if not args.quiet:
         f = fs.facts
         for key, label in (("fig3b_wimple_onset_hs35_s", "wimple onset, T = 0.28, hs = 35 nm"),

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 from .common import (
     EXIT_OK,
@@ -16,6 +15,7 @@ from .common import (
     with_accuracy,
 )
 from .options import shared_options
+from .output import OutputDir
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
@@ -34,9 +34,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
         write_fit_json,
     )
 
-    out_dir = Path(args.output) if args.output is not None else None
-    if out_dir is not None:
-        out_dir.mkdir(parents=True, exist_ok=True)
+    out = OutputDir(args.output)
+    out.check()  # fail before the fit, not after; create the directory only to write
     try:
         curves = [read_curve(p) for p in args.data]
         if args.scenario:
@@ -72,9 +71,10 @@ def cmd_fit(args: argparse.Namespace) -> int:
     except FitError as exc:
         raise CommandError(str(exc)) from None
     written = []
-    if out_dir is not None:
-        written.append(str(write_fit_json(result, out_dir / "fit.json")))
-        written.append(str(plot_fit(result, out_dir / "fit.png")))
+    if out.root is not None:
+        with out:  # a failed or interrupted write leaves nothing of its own
+            written.append(str(write_fit_json(result, out.file("fit.json"))))
+            written.append(str(plot_fit(result, out.file("fit.png"))))
     if not args.quiet or result.warnings:
         print(result.summary())
         if written:

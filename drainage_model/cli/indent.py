@@ -39,13 +39,10 @@ def cmd_indent(args: argparse.Namespace) -> int:
         raise CommandError(str(exc)) from None
     written = []
     if out.root is not None:
-        try:
+        with out:  # a failed or interrupted write leaves nothing of its own
             written.append(str(write_indentation_json(result, out.file("indent.json"))))
             if args.plot:
                 written.append(str(plot_indentation(result, out.file("indent.png"))))
-        except BaseException:  # a failed or interrupted write leaves nothing of its own
-            out.rollback()
-            raise
     if not args.quiet:
         print(result.summary())
         if written:

@@ -75,15 +75,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     if out.root is not None:
         from ..scenario.csv_io import write_profiles, write_timeseries
 
-        try:
+        with out:  # a failed or interrupted write leaves nothing of its own
             for name, writer in (("timeseries.csv", write_timeseries),
                                  ("profiles.csv", write_profiles)):
                 path = out.file(name)
                 writer(result, path)
                 written.append(str(path))
-        except BaseException:  # a failed or interrupted write leaves nothing of its own
-            out.rollback()
-            raise
     if not args.quiet:
         print(format_summary(result))
         if written:
