@@ -18,7 +18,8 @@ Commands:
 
 Exit status: 0 on success, 2 for invalid input (bad parameter, malformed scenario file,
 unreadable file or unwritable output: one line ``drainage: error: <message>`` on stderr, no
-traceback), 1 if the solver fails, 130 on Ctrl-C (one line ``drainage: interrupted``), 141
+traceback), 1 if the solver fails or an unexpected error occurs (one line; ``--debug``
+prints its traceback first), 130 on Ctrl-C (one line ``drainage: interrupted``), 141
 (128 + SIGPIPE, what a shell reports for a tool ended by a closed pipe) without a message when
 stdout is closed early (``drainage run | head -1``). Warnings (legal but suspicious input, a
 profile time the run did not reach) are one line ``drainage: warning: <message>`` on stderr,

@@ -13,9 +13,11 @@ from ..scenario.errors import DrainageWarning, ParameterError, plain_numbers
 from .common import (
     EXIT_BROKEN_PIPE,
     EXIT_INTERRUPTED,
+    EXIT_SOLVER_FAILED,
     EXIT_USAGE,
     PROG,
     CommandError,
+    first_line,
     os_error_text,
 )
 from .parser import build_parser
@@ -52,8 +54,19 @@ def _silence_stdout() -> None:
         pass
 
 
+def _traceback(exc: BaseException) -> None:
+    """Print ``exc``'s traceback (and its chain) on stderr: what ``--debug`` adds."""
+    import traceback
+
+    traceback.print_exception(type(exc), exc, exc.__traceback__, file=sys.stderr)
+
+
 def _dispatch(args: argparse.Namespace) -> int:
-    """Run the command; turn the expected failures into one line and an exit status."""
+    """Run the command; turn the expected failures into one line and an exit status. An
+    unexpected error (a bug, an engine's own exception) is one line too, and with ``--debug``
+    its traceback comes first (for a :class:`CommandError` raised ``from`` an error: the
+    traceback of that cause)."""
+    debug = getattr(args, "debug", False)
     try:
         return int(args.func(args))
     except BrokenPipeError:  # stdout closed by its reader (| head): quiet, as unix tools are
@@ -66,12 +79,20 @@ def _dispatch(args: argparse.Namespace) -> int:
         _error(os_error_text(exc))
         return EXIT_USAGE
     except CommandError as exc:
+        if debug and exc.__cause__ is not None:
+            _traceback(exc.__cause__)
         _error(str(exc))
         return exc.status
     except KeyboardInterrupt:
         newline = "\n" if sys.stderr.isatty() else ""  # end the "^C" the terminal echoed
         print(f"{newline}{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except Exception as exc:  # a bug or an unexpected failure below: never a bare traceback
+        if debug:
+            _traceback(exc)
+        hint = "" if debug else " (--debug prints the traceback)"
+        _error(f"unexpected {type(exc).__name__}: {first_line(exc)}{hint}")
+        return EXIT_SOLVER_FAILED
 
 
 def main(argv: Sequence[str] | None = None) -> int:

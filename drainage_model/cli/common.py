@@ -107,3 +107,8 @@ def is_float(text: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def first_line(exc: BaseException) -> str:
+    """The first line of an error's message (its type's name if it has none)."""
+    return (str(exc).splitlines() or [type(exc).__name__])[0]

@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 from ..scenario.units import format_quantity
-from .common import EXIT_OK, EXIT_SOLVER_FAILED, CommandError
+from .common import EXIT_OK, EXIT_SOLVER_FAILED, CommandError, first_line
 from .options import shared_options
 from .output import OutputDir
 
@@ -36,7 +36,7 @@ def cmd_build_ssp(args: argparse.Namespace) -> int:
         try:
             paths = build_ssp(out.make(), fmus.make())
         except RuntimeError as exc:
-            raise CommandError(str(exc).splitlines()[0], EXIT_SOLVER_FAILED) from None
+            raise CommandError(first_line(exc), EXIT_SOLVER_FAILED) from exc
     if not args.quiet:
         for path in paths:
             print(f"wrote {path}")
@@ -76,10 +76,10 @@ def cmd_cosim(args: argparse.Namespace) -> int:
         else:
             result = run_system(args.ssp, args.engine, step, args.parameter_set, stop)
     except (SystemInputError, EngineUnavailable) as exc:
-        raise CommandError(str(exc).splitlines()[0]) from None
+        raise CommandError(first_line(exc)) from None
     except Exception as exc:  # EngineError and anything the engine raised
-        raise CommandError(f"co-simulation failed: {str(exc).splitlines()[0]}",
-                           EXIT_SOLVER_FAILED) from None
+        raise CommandError(f"co-simulation failed: {first_line(exc)}",
+                           EXIT_SOLVER_FAILED) from exc  # the cause: its traceback with --debug
     written = []
     if out.root is not None:
         from ..scenario.csv_io import write_timeseries

@@ -12,6 +12,7 @@ from .examples import add_parser as add_examples_parser
 from .figures import add_parser as add_figures_parser
 from .fit import add_parser as add_fit_parser
 from .indent import add_parser as add_indent_parser
+from .options import add_debug
 from .run import add_parser as add_run_parser
 from .show import add_parser as add_show_parser
 from .sweep import add_parser as add_sweep_parser
@@ -39,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "(Wang & Frechette 2018).",
     )
     parser.add_argument("--version", action=_VersionAction)
+    add_debug(parser)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     add_run_parser(sub)
     add_show_parser(sub)
