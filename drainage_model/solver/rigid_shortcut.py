@@ -74,8 +74,8 @@ from .result import ContactEvent
 from .scalar_ode import StepLimitReached, integrate_scalar
 
 __all__ = ["simulate_rigid_scalar", "rigid_shortcut_error_bound", "rigid_shortcut_error_terms",
-           "film_factor", "fv_film_factor", "scalar_shortcut_applies", "SAFETY", "C_HS_RATE",
-           "C_HS_ACCEL", "U0_HS", "ODE_RTOL", "COMPANION_ODE_RTOL"]
+           "film_factor", "fv_film_factor", "companion_differences", "scalar_shortcut_applies",
+           "SAFETY", "C_HS_RATE", "C_HS_ACCEL", "U0_HS", "ODE_RTOL", "COMPANION_ODE_RTOL"]
 
 SAFETY = 2.0
 C_HS_RATE = 1305.0 * math.sqrt(2.0) * math.pi**2 / 2048.0  # 8.893963
@@ -176,7 +176,8 @@ class _Model:
         self.mob = Mobility(fl.viscosity, fl.shifted_plane, fl.slip_length, fl.slip_walls)
         self.eta = fl.viscosity
         self.hs = fl.shifted_plane
-        self.k = ap.spring_constant
+        # a free sphere may have no spring (None): k = 0
+        self.k = 0.0 if ap.spring_constant is None else ap.spring_constant
         self.h0 = ap.initial_gap
         self.V = pr.drive_velocity
         self.t_stop = pr.motor_stop_time
@@ -473,10 +474,11 @@ def simulate_rigid_scalar(scenario, *, track_shape: bool = False, rtol: float = 
 
 
 def scalar_shortcut_applies(scenario) -> bool:
-    """True when the scalar ODE is the rigid wall's exact model: a rigid coating, a massless
-    sphere, and no contact to continue through a singular attraction (a bare van der Waals
+    """True when the scalar ODE (or, for a free sphere, the two-state ODE of
+    :mod:`drainage_model.solver.rigid_free_sphere`) is the rigid wall's exact model: a rigid
+    coating and no contact to continue through a singular attraction (a bare van der Waals
     law, which the grid model cannot continue either)."""
-    if scenario.coating.model != "rigid" or getattr(scenario.apparatus, "mass", 0.0):
+    if scenario.coating.model != "rigid":
         return False
     sf = getattr(scenario, "surface_forces", None)
     if sf is None or not sf.active:
@@ -486,20 +488,40 @@ def scalar_shortcut_applies(scenario) -> bool:
     return not (bare_attraction and scenario.numerics.on_contact != "stop")
 
 
-def _snap_undecided(model: _Model, contact) -> bool:
-    """True where the grid model might call this contact a "snap" (:data:`SNAP_SCREEN`)."""
+def _snap_undecided(model: _Model, contact, speed: float | None = None) -> bool:
+    """True where the grid model might call this contact a "snap" (:data:`SNAP_SCREEN`);
+    ``speed``: the closing speed at contact where it is known (a free sphere's U)."""
     if contact is None or model.surface is None or model.contact_kind != "closed" \
             or model.contact_gap >= SNAP_GAP:
         return False
     _, pi = model.surface.energy_scalar(SNAP_GAP)
     if pi >= 0.0:
         return False
-    if math.isinf(model.k):
+    if speed is not None:
+        rate = abs(speed)
+    elif math.isinf(model.k):
         rate = abs(model.v_eff(contact.time))
     else:
         rate = abs(model.film_force(contact.time, SNAP_GAP)
                    / (model.drag * float(model.g(SNAP_GAP))))
     return rate > 0 and SNAP_GAP / rate < SNAP_SCREEN * contact.time
+
+
+def companion_differences(res, comp, gap: float, force: float):
+    """``(gap, force, contact_time)``: the largest differences between a run and its
+    companion at their common output times (gap in m, force relative to the run's largest),
+    at least the floors ``gap`` and ``force``; the contact times' (None if either has none)."""
+    _, ia, ib = np.intersect1d(res.time, comp.time, return_indices=True)
+    if ia.size:
+        gap = max(gap, float(np.max(np.abs(res.central_gap[ia] - comp.central_gap[ib]))))
+        fa, fb = res.total_force[ia], comp.total_force[ib]
+        f_max = float(np.max(np.abs(res.total_force)))
+        if f_max > 0:
+            force = max(force, float(np.max(np.abs(fa - fb))) / f_max)
+    t_contact = None
+    if res.contact is not None and comp.contact is not None:
+        t_contact = abs(res.contact.time - comp.contact.time)
+    return gap, force, t_contact
 
 
 def simulate_rigid_estimated(scenario, *, track_shape: bool = False):
@@ -522,15 +544,7 @@ def simulate_rigid_estimated(scenario, *, track_shape: bool = False):
     k = scenario.apparatus.spring_constant
     if not math.isinf(k) and res.time.size:
         comp = simulate_rigid_scalar(scenario, rtol=COMPANION_ODE_RTOL)
-        _, ia, ib = np.intersect1d(res.time, comp.time, return_indices=True)
-        if ia.size:
-            gap = max(gap, float(np.max(np.abs(res.central_gap[ia] - comp.central_gap[ib]))))
-            fa, fb = res.total_force[ia], comp.total_force[ib]
-            f_max = float(np.max(np.abs(res.total_force)))
-            if f_max > 0:
-                force = max(force, float(np.max(np.abs(fa - fb))) / f_max)
-        if res.contact is not None and comp.contact is not None:
-            t_contact = abs(res.contact.time - comp.contact.time)
+        gap, force, t_contact = companion_differences(res, comp, gap, force)
         res.stats["nfev"] += comp.stats["nfev"]
     res.error_estimate = ErrorEstimate(
         central_gap=gap, minimum_gap=gap, profile=gap, force=force, accuracy=nm.accuracy,

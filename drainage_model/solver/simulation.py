@@ -86,7 +86,9 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
     ``method="picard"`` the paper's own fixed-step fixed-point scheme
     (drainage_model.solver.picard_scheme; ``method_options`` go to it). A rigid wall with
     automatic numerics (``numerics.radial_nodes`` none) runs as the exact scalar ODE of
-    drainage_model.solver.rigid_shortcut (the continuum limit, no space error), and so does an
+    drainage_model.solver.rigid_shortcut (the continuum limit, no space error; a free sphere,
+    ``apparatus.mass > 0``, as the two-state ODE of drainage_model.solver.rigid_free_sphere),
+    and so does an
     elastic coating stiff enough that the first-order bound on the neglected deformation
     (:func:`~drainage_model.solver.rigid_shortcut.rigid_shortcut_error_terms`, x SAFETY) is
     below ``numerics.accuracy`` (screened by the pilot run's deformation; the bound is then the
@@ -346,12 +348,16 @@ def _scalar_applies(scenario) -> bool:
 
 def _rigid(scenario, track_shape: bool, keep_gaps: bool = False) -> Result | None:
     """The exact scalar ODE of a rigid sphere (surface forces included), with its estimate
-    (:func:`~drainage_model.solver.rigid_shortcut.simulate_rigid_estimated`). ``keep_gaps``:
-    the gaps D + r^2/2R at the output times on the profiles' grid."""
+    (:func:`~drainage_model.solver.rigid_shortcut.simulate_rigid_estimated`; a free sphere's
+    two-state ODE, :mod:`drainage_model.solver.rigid_free_sphere`). ``keep_gaps``: the gaps
+    D + r^2/2R at the output times on the profiles' grid."""
     from .numerics_plan import default_grid
-    from .rigid_shortcut import simulate_rigid_estimated
 
-    res = simulate_rigid_estimated(scenario, track_shape=track_shape)
+    if getattr(scenario.apparatus, "mass", 0.0):  # a free sphere: the two-state ODE
+        from .rigid_free_sphere import simulate_free_rigid_estimated as estimated
+    else:
+        from .rigid_shortcut import simulate_rigid_estimated as estimated
+    res = estimated(scenario, track_shape=track_shape)
     if res is not None and keep_gaps:
         r = default_grid(scenario).r
         res.extra.update(gap_times=res.time.copy(), gap_r=r.copy(),
