@@ -8,6 +8,9 @@
    Pa s, prescribed motion, p = 0 at r_max = R, 0.1 Hz, 1 nm) at D = 0.3, 1, 3 D_c: the default
    (auto: the frequency method) and the time method, G''/G''0 and G'/G''0 against the exact
    values, the error estimates and the cost per distance.
+   The same scene with a free sphere (``apparatus.mass``, a 19.1 mm glass sphere, 73 g): the
+   exact two-state ODE with and without van der Waals end to end, and with ``--grid`` the grid
+   model's solver time on the vdW scene.
 3. **Start-up**: ``drainage run`` of every shipped scenario file end to end against the floor
    ``python -c "import numpy, scipy.linalg"`` (median of ``--repeat`` runs, interleaved, warm
    disk: one unmeasured run of each first, bytecode written and reused), and the FMU's
@@ -16,6 +19,7 @@
 Usage::
 
     python benchmarks/bench_scene_costs.py [--repeat 5] [--grid] [--no-write]
+    python benchmarks/bench_scene_costs.py --only free_sphere --grid   # print one table
 
 BLAS is pinned to one thread (OPENBLAS_NUM_THREADS=1, also in the subprocesses). The process
 leaves through ``os._exit`` (pythonfmu FMUs can crash at interpreter exit).
@@ -62,6 +66,8 @@ output_interval = "0.5 s"
 accuracy = "0.02 nm"
 """
 VDW = '[surface_forces]\nhamaker_constant = "4e-19 J"\n'
+#: a 19.1 mm glass sphere (2.5 g/cm^3): 4/3 pi R^3 rho = 73 g
+FREE_MASS = 'mass = "73 g"\n'
 
 
 #: The subprocesses write and reuse bytecode (a "warm disk" is one with the package's .pyc, as
@@ -95,11 +101,17 @@ def _medians(commands: dict[str, list[str]], repeat: int) -> dict[str, float]:
     return {k: statistics.median(v) for k, v in times.items()}
 
 
-def rigid_table(repeat: int, grid: bool, tmp: Path) -> list[str]:
+def rigid_table(repeat: int, grid: bool, tmp: Path, free: bool = False) -> list[str]:
+    """The rigid wall with and without van der Waals; ``free``: a free sphere of
+    :data:`FREE_MASS` on the same spring."""
     files = {}
-    for name, extra in (("rigid_vdw", VDW), ("rigid_no_vdw", "")):
+    prefix = "free_rigid" if free else "rigid"
+    for name, extra in ((f"{prefix}_vdw", VDW), (f"{prefix}_no_vdw", "")):
         path = tmp / f"{name}.toml"
-        path.write_text(RIGID_TOML.format(name=name) + extra)
+        text = RIGID_TOML.format(name=name)
+        if free:
+            text = text.replace("[protocol]", FREE_MASS + "[protocol]")
+        path.write_text(text + extra)
         files[name] = path
     cmds = {k: _drainage("run", str(p), "-o", str(tmp / f"out_{k}")) for k, p in files.items()}
     cmds["floor"] = FLOOR
@@ -118,7 +130,7 @@ def rigid_table(repeat: int, grid: bool, tmp: Path) -> list[str]:
                     f"{res.contact.time if res.contact else math.nan:.4f} "
                     f"({res.contact.kind if res.contact else '-'}) | "
                     f"{est.central_gap * 1e9:.2g} nm |")
-        if grid and name == "rigid_vdw":
+        if grid and name == f"{prefix}_vdw":
             t0 = time.perf_counter()
             g = simulate(sc, shortcuts=False)
             wall = time.perf_counter() - t0
@@ -127,7 +139,7 @@ def rigid_table(repeat: int, grid: bool, tmp: Path) -> list[str]:
                         f"{g.contact.time if g.contact else math.nan:.4f} "
                         f"({g.contact.kind if g.contact else '-'}) | "
                         f"{g.error_estimate.central_gap * 1e9:.2g} nm |")
-    ratio = med["rigid_vdw"] / med["rigid_no_vdw"]
+    ratio = med[f"{prefix}_vdw"] / med[f"{prefix}_no_vdw"]
     rows.append("")
     rows.append(f"End to end, vdW / no vdW: **{ratio:.2f}x** (target <= 3x); the import floor "
                 f"was {med['floor']:.3f} s in the same rounds.")
@@ -243,10 +255,19 @@ def main() -> None:
     ap.add_argument("--grid", action="store_true", help="also time the grid model on the vdW "
                     "scene (~10-30 s)")
     ap.add_argument("--no-write", action="store_true", help="print only")
+    ap.add_argument("--only", choices=("free_sphere",), help="print this one table only")
     args = ap.parse_args()
+    free_title = "Free rigid sphere with surface forces"
+    if args.only == "free_sphere":
+        with tempfile.TemporaryDirectory() as d:
+            rows = rigid_table(args.repeat, args.grid, Path(d), free=True)
+        print("\n".join([f"## {free_title}", "", *rows]))
+        sys.stdout.flush()
+        os._exit(0)
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         sections = [("Rigid wall with surface forces", rigid_table(args.repeat, args.grid, tmp)),
+                    (free_title, rigid_table(args.repeat, args.grid, tmp, free=True)),
                     ("drainage dynamic: default and time method", dynamic_table()),
                     ("Start-up: every shipped scenario file", startup_table(args.repeat, tmp)),
                     ("FMU instantiate time", fmu_table(tmp))]
