@@ -36,6 +36,11 @@ from .result import ContactEvent
 __all__ = ["simulate_free_rigid", "surface_energy"]
 
 _TQ, _WQ = _leg.leggauss(32)
+
+
+class _ODEFailed(RuntimeError):
+    """The integrator stopped short of the end time."""
+
 _PANELS = 8
 
 
@@ -85,7 +90,7 @@ def _run_pieces(model, mass: float, u0: float, rtol: float):
         sol = solve_ivp(rhs, (t0, t1), y, method="LSODA", dense_output=True, rtol=rtol,
                         atol=atol, events=contact if t_contact is None else None)
         if sol.status < 0:
-            raise RuntimeError(f"free rigid sphere ODE failed: {sol.message}")
+            raise _ODEFailed(f"free rigid sphere ODE failed: {sol.message}")
         nfev += sol.nfev
         pieces.append((sol.t, sol.sol))
         if t_contact is None and sol.t_events is not None and sol.t_events[0].size:
@@ -194,17 +199,21 @@ def simulate_free_rigid_estimated(scenario, *, track_shape: bool = False):
     :data:`FREE_COMPANION_RTOL`: the largest differences of the gap, the force (relative to its
     largest value), the contact time and of each rebound event (``extra["rebound_error"]``),
     floored by ``2 rtol (h + h_s)``; no space error (the drag and the surface force are exact
-    in r). None where an attraction closes the film too fast for the ODE to say whether the
-    grid model's contact kind is "closed" or "snap" (the grid model then runs)."""
+    in r). None (the grid model then runs) where an attraction closes the film too fast for the
+    ODE to say whether the grid model's contact kind is "closed" or "snap", or where the
+    integrator fails."""
     from .result import ErrorEstimate
     from .rigid_shortcut import _Model, _snap_undecided, companion_differences
 
     nm = scenario.numerics
-    res = simulate_free_rigid(scenario, track_shape=track_shape, rtol=FREE_RTOL)
+    try:
+        res = simulate_free_rigid(scenario, track_shape=track_shape, rtol=FREE_RTOL)
+        comp = simulate_free_rigid(scenario, rtol=FREE_COMPANION_RTOL)
+    except _ODEFailed:  # LSODA gave up (a film closing faster than it can follow)
+        return None
     speed = float(res.series["sphere_velocity"][-1]) if res.time.size else None
     if _snap_undecided(_Model(scenario), res.contact, speed=speed):
         return None
-    comp = simulate_free_rigid(scenario, rtol=FREE_COMPANION_RTOL)
     hs = scenario.fluid.shifted_plane
     gap = 2.0 * FREE_RTOL * (float(np.max(res.central_gap)) + hs)
     force = 2.0 * FREE_RTOL
