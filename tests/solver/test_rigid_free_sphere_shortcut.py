@@ -144,3 +144,32 @@ def test_bounce_on_a_spring_rebound_agrees_with_the_grid_model():
                            "exit_velocity"}
     assert all(v < 1e-6 * abs(getattr(a, k)) for k, v in errors.items())
     assert np.max(np.abs(_budget(ode))) < 1e-7 * 0.5 * m * U0**2
+
+
+#: D (nm) at 2, 5, 10 s of a free rigid sphere (R = 19.1 mm, eta = 0.2 Pa s, F0 = 0.19 mN, from
+#: 150 nm, A = 4e-19 J, no spring): the table of tests/solver/test_surface_forces_solver.py
+#: (closed forms and an ODE at rtol 1e-12, infinite film)
+VDW_TABLE = {0.0: (113.774943, 75.146040, 37.596226), 35e-9: (105.321134, 57.666077, 11.046775)}
+
+
+@pytest.mark.parametrize("hs", list(VDW_TABLE))
+def test_overdamped_free_sphere_with_vdw_meets_the_constant_force_table(hs):
+    # a light (1 mg, inertial time ~1e-10 s: stiff) free sphere launched at its settling
+    # speed; the table is the infinite film, r_max = R/2 lowers the drag by ~2 (D + hs)/Lambda
+    # = 1.2e-4 at 150 nm (Lambda = R/8), by which the film drains faster (measured 3e-5 to
+    # 1.2e-4)
+    r, eta, f0, d0 = 19.1e-3, 0.2, 0.19e-3, 150e-9
+    u0 = f0 * (d0 + hs) / (6 * math.pi * eta * r**2)
+    sc = Scenario(geometry=Geometry(sphere_radius=r), coating=Coating(model="rigid"),
+                  fluid=Fluid(viscosity=eta, shifted_plane=hs),
+                  apparatus=Apparatus(spring_constant=None, initial_gap=d0, applied_force=f0,
+                                      mass=1e-6, initial_velocity=u0),
+                  surface_forces=SurfaceForces(hamaker_constant=4e-19),
+                  protocol=Protocol(drive_velocity=0.0, end_time=29, output_interval=1.0),
+                  numerics=Numerics(outer_radius=0.5 * r))
+    res = simulate(sc)
+    assert res.stats["method"] == "rigid_free_sphere_ode"
+    got = np.interp([2.0, 5.0, 10.0], res.time, res.central_gap)
+    ref = np.array(VDW_TABLE[hs]) * 1e-9
+    np.testing.assert_allclose(got + hs, ref + hs, rtol=2e-4)
+    assert np.all(got + hs < ref + hs)  # the finite domain drains faster, never slower
