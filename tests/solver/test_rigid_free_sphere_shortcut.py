@@ -120,13 +120,16 @@ def test_free_sphere_with_spring_and_van_der_waals_agrees_with_the_grid_model():
     assert np.max(np.abs(_budget(ode))) < 1e-6 * ode.series["external_work"].max()
 
 
-def test_bounce_on_a_spring_rebound_agrees_with_the_grid_model():
+@pytest.mark.parametrize("slip", [0.0, 50e-9])
+def test_bounce_on_a_spring_rebound_agrees_with_the_grid_model(slip):
     # a sphere launched at 1 mm/s (St = 20) on a spring of 100 N/m (period 2 pi sqrt(m/k) =
-    # 12 ms): the spring turns it in the film at ~3 um and it leaves through D0 with e < 1
+    # 12 ms): the spring turns it in the film at ~3 um and it leaves through D0 with e < 1;
+    # with Navier slip the drag is the ODE's quadrature (measured e differs by 1.7e-6)
     m = 20 * 6 * math.pi * ETA * R**2 / U0
     sc = dc.replace(_free(20.0), apparatus=Apparatus(spring_constant=100.0, initial_gap=D0,
                                                       mass=m, initial_velocity=U0),
                     protocol=Protocol(drive_velocity=0.0, end_time=0.01, output_interval=1e-4))
+    sc = dc.replace(sc, fluid=dc.replace(sc.fluid, slip_length=slip))
     ode = simulate(sc)
     assert ode.stats["method"] == "rigid_free_sphere_ode"
     grid = simulate(dc.replace(sc, numerics=dc.replace(sc.numerics, radial_nodes=200,
