@@ -11,7 +11,7 @@ from ..scenario.units import format_quantity
 
 #: How ``drainage run`` names an estimate that is not a Richardson pair.
 _ESTIMATE_METHODS = {
-    "exact_rigid_ode": "rigid wall: the exact scalar ODE",
+    "exact_rigid_ode": "rigid wall: the exact ODE (scalar; two-state for a free sphere)",
     "rigid_first_order": "rigid-wall ODE: the coating's deformation is below the accuracy "
                          "(first-order bound)",
 }
@@ -151,6 +151,8 @@ def format_summary(result: Any) -> str:
     solver = []
     if stats.get("method") == "rigid_scalar":  # no time steps of the PDE solver
         solver.append(f"scalar ODE of the rigid wall, {stats.get('nfev', 0)} evaluations")
+    elif stats.get("method") == "rigid_free_sphere_ode":
+        solver.append("two-state ODE of the free sphere on the rigid wall")
     for key, label in (("steps", "steps"), ("rejected_steps", "rejected"),
                        ("newton_iterations", "Newton iterations"),
                        ("lu_decompositions", "LU decompositions")):
