@@ -37,7 +37,7 @@ from pythonfmu3.fmi3slave import Fmi3StepResult
 from pythonfmu3.unit import Unit
 from pythonfmu3.variables import Dimension
 
-from .fmu_parameters import UNIT_DEFINITIONS
+from .fmu_parameters import UNIT_DEFINITIONS, GuardedValuesMixin
 from .fmu_process import _donate_references, _print_error, forget_slave_script
 from .fmu_state import SlaveStateMixin
 
@@ -80,7 +80,7 @@ class BoundedUInt64(_Bounded, UInt64):
     """pythonfmu3 ``UInt64`` with ``min``/``max`` (structural parameters)."""
 
 
-class GuardedSlave3(SlaveStateMixin, Fmi3Slave):
+class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
     """Abstract FMI 3.0 base of the drainage-model FMUs (see the module docstring)."""
 
     def __init__(self, **kwargs: Any):
@@ -214,31 +214,6 @@ class GuardedSlave3(SlaveStateMixin, Fmi3Slave):
 
     def _coerce(self, name: str, value: Any) -> Any:
         return _TYPES[self._kinds[name]](value)
-
-    def _set_parameter(self, name: str, value: Any) -> None:
-        value = self._coerce(name, value)
-        if self.initialized:
-            current = self._params[name]
-            same = value == current or (
-                isinstance(value, float) and math.isnan(value) and math.isnan(current))
-            if not same:
-                raise PermissionError(
-                    f"parameter {name!r} has variability 'fixed' and cannot change after "
-                    f"initialisation (is {current!r}, got {value!r})")
-            return
-        self._params[name] = value
-
-    def _set_input(self, name: str, value: Any) -> None:
-        value = self._coerce(name, value)
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ValueError(f"input {name!r} = {value!r} is not finite")
-        self._inputs[name] = value
-
-    def param(self, name: str) -> Any:
-        return self._params[name]
-
-    def input(self, name: str) -> Any:
-        return self._inputs[name]
 
     # -- errors and log -----------------------------------------------------------------------
 

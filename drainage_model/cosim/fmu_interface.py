@@ -23,7 +23,7 @@ from pythonfmu import (
     String,
 )
 
-from .fmu_parameters import UNIT_DEFINITIONS
+from .fmu_parameters import UNIT_DEFINITIONS, GuardedValuesMixin
 
 __all__ = ["UNIT_DEFINITIONS", "IntegerVariable", "RealVariable", "SlaveInterfaceMixin"]
 
@@ -87,7 +87,7 @@ class IntegerVariable(Integer):
 _TYPE_NAMES = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
 
 
-class SlaveInterfaceMixin:
+class SlaveInterfaceMixin(GuardedValuesMixin):
     """Parameters (``fixed``), inputs and outputs of a pythonfmu slave, their guarded values
     and the model description. Expects ``_params``, ``_inputs``, ``_kinds``, ``_outputs``,
     ``_dependencies`` and ``initialized``/``failure`` set by the slave's ``__init__``."""
@@ -170,31 +170,6 @@ class SlaveInterfaceMixin:
         else:
             value = str(value)
         return value
-
-    def _set_parameter(self, name: str, value: Any) -> None:
-        value = self._coerce(name, value)
-        if self.initialized:
-            current = self._params[name]
-            same = value == current or (
-                isinstance(value, float) and math.isnan(value) and math.isnan(current))
-            if not same:
-                raise PermissionError(
-                    f"parameter {name!r} has variability 'fixed' and cannot change after "
-                    f"initialisation (is {current!r}, got {value!r})")
-            return
-        self._params[name] = value
-
-    def _set_input(self, name: str, value: Any) -> None:
-        value = self._coerce(name, value)
-        if isinstance(value, float) and not math.isfinite(value):
-            raise ValueError(f"input {name!r} = {value!r} is not finite")
-        self._inputs[name] = value
-
-    def param(self, name: str) -> Any:
-        return self._params[name]
-
-    def input(self, name: str) -> Any:
-        return self._inputs[name]
 
     # -- model description ----------------------------------------------------------------------
 

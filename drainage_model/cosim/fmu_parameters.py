@@ -3,11 +3,12 @@ keys with FMI types, units, ranges and what 0 means where FMI has no "none"."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["DRAINAGE_PARAMETER_SECTIONS", "NEVER", "UNIT_DEFINITIONS", "drainage_parameters",
-           "drainage_scenario"]
+__all__ = ["DRAINAGE_PARAMETER_SECTIONS", "NEVER", "UNIT_DEFINITIONS", "GuardedValuesMixin",
+           "drainage_parameters", "drainage_scenario"]
 
 #: SI units used by the FMUs, as ``BaseUnit`` exponents (FMI 2.0 and 3.0).
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
@@ -193,3 +194,34 @@ def drainage_scenario(values: Mapping[str, Any], drive_velocity: float):
         raise ParameterError(exc.name, exc.value, exc.valid, requirement=exc.requirement,
                              unit=exc.unit, valid_label=exc.valid_label,
                              message=f"{text}; 0 means {meaning}") from None
+
+
+class GuardedValuesMixin:
+    """The guarded parameter and input values of a slave (FMI 2.0 and 3.0 adapters alike):
+    ``fixed`` parameters refuse a change after initialisation, inputs refuse non-finite
+    reals. Expects ``_params``, ``_inputs``, ``initialized`` and a ``_coerce(name, value)``."""
+
+    def _set_parameter(self, name: str, value: Any) -> None:
+        value = self._coerce(name, value)
+        if self.initialized:
+            current = self._params[name]
+            same = value == current or (
+                isinstance(value, float) and math.isnan(value) and math.isnan(current))
+            if not same:
+                raise PermissionError(
+                    f"parameter {name!r} has variability 'fixed' and cannot change after "
+                    f"initialisation (is {current!r}, got {value!r})")
+            return
+        self._params[name] = value
+
+    def _set_input(self, name: str, value: Any) -> None:
+        value = self._coerce(name, value)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"input {name!r} = {value!r} is not finite")
+        self._inputs[name] = value
+
+    def param(self, name: str) -> Any:
+        return self._params[name]
+
+    def input(self, name: str) -> Any:
+        return self._inputs[name]
