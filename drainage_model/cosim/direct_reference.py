@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["constant_force_reference"]
+__all__ = ["constant_force_reference", "stop_motor_at_force"]
 
 
 def constant_force_reference(values: Mapping[str, Any], grid: Sequence[float],
@@ -43,19 +43,8 @@ def constant_force_reference(values: Mapping[str, Any], grid: Sequence[float],
         state = solver.get_state()
         solver.advance_to(grid[k + 1])
         if solver.outputs().hydrodynamic_force >= stop_force:
-            lo, hi = grid[k], grid[k + 1]
-            while hi - lo > bisection_tol:
-                mid = 0.5 * (lo + hi)
-                solver.set_state(state)
-                solver.advance_to(mid)
-                if solver.outputs().hydrodynamic_force >= stop_force:
-                    hi = mid
-                else:
-                    lo = mid
-            t_stop = hi
-            solver.set_state(state)
-            solver.advance_to(t_stop)
-            solver.set_motor_stop(True)
+            t_stop = stop_motor_at_force(solver, state, grid[k], grid[k + 1], stop_force,
+                                         bisection_tol)
             break
         rows.append(row())
         k += 1
@@ -63,3 +52,23 @@ def constant_force_reference(values: Mapping[str, Any], grid: Sequence[float],
         solver.advance_to(t)
         rows.append(row())
     return t_stop, {n: np.array([r[n] for r in rows]) for n in outputs}
+
+
+def stop_motor_at_force(solver, state: dict, lo: float, hi: float, stop_force: float,
+                        tol: float = 1e-9) -> float:
+    """Bisect the instant in ``(lo, hi]`` at which the hydrodynamic force reaches
+    ``stop_force`` (``state``: the solver's state saved at ``lo``; the force is below the
+    set point there and at or above it at ``hi``), leave ``solver`` there with the motor
+    stopped, and return that instant (to ``tol`` s, from above)."""
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        solver.set_state(state)
+        solver.advance_to(mid)
+        if solver.outputs().hydrodynamic_force >= stop_force:
+            hi = mid
+        else:
+            lo = mid
+    solver.set_state(state)
+    solver.advance_to(hi)
+    solver.set_motor_stop(True)
+    return hi

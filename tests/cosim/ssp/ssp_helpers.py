@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from drainage_model.cosim.direct_reference import stop_motor_at_force
 from drainage_model.cosim.fmi_support import drainage_parameters, drainage_scenario
 
 COMPARED = ("central_gap", "hydrodynamic_force")
@@ -60,19 +61,7 @@ def ideal_protocol(values: dict, velocity: float, times, stop_force: float | Non
         if t > solver.t:
             solver.advance_to(float(t))
         if watching and solver.outputs().hydrodynamic_force >= stop_force:
-            lo, hi = t_prev, float(t)
-            while hi - lo > 1e-9:
-                mid = 0.5 * (lo + hi)
-                solver.set_state(state)
-                solver.advance_to(mid)
-                if solver.outputs().hydrodynamic_force >= stop_force:
-                    hi = mid
-                else:
-                    lo = mid
-            t_star = hi
-            solver.set_state(state)
-            solver.advance_to(t_star)
-            solver.set_motor_stop(True)
+            t_star = stop_motor_at_force(solver, state, t_prev, float(t), stop_force, 1e-9)
             if t > solver.t:
                 solver.advance_to(float(t))
         rows.append(_row(solver))
