@@ -90,18 +90,7 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
             value = getattr(type(self), attr, None)
             if isinstance(value, str):
                 setattr(self, attr, value)
-        self.start_time = 0.0
-        self.time = 0.0
-        self.initialized = False
-        self.failure: str | None = None
-        self._failure_recoverable = False
-        self.last_error: str | None = None
-        self._params: dict[str, Any] = {}
-        self._inputs: dict[str, Any] = {}
-        self._kinds: dict[str, str] = {}
-        self._outputs: list[str] = []
-        #: output -> the inputs it depends on directly (written as ``dependencies``)
-        self._dependencies: dict[str, tuple[str, ...]] = {}
+        self._reset_slave_values()
         self._units: set[str] = {"s"}
         # FMI 3.0 wants exactly one independent variable
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,

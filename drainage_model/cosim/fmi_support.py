@@ -151,17 +151,7 @@ class GuardedSlave(SlaveStateMixin, SlaveInterfaceMixin, Fmi2Slave):
         # every process that instantiates a pythonfmu 0.7.0 FMU may otherwise abort at exit
         guard_pythonfmu_exit(self.resources, type(self).__name__)
         forget_slave_script(type(self), self.resources)
-        self.start_time = 0.0
-        self.time = 0.0
-        self.initialized = False
-        self.failure: str | None = None
-        self._failure_recoverable = False
-        self.last_error: str | None = None
-        self._params: dict[str, Any] = {}
-        self._inputs: dict[str, Any] = {}
-        self._kinds: dict[str, str] = {}
-        self._outputs: list[str] = []
-        self._dependencies: dict[str, tuple[str, ...]] = {}
+        self._reset_slave_values()
 
     # -- error handling -----------------------------------------------------------------------
 

@@ -199,7 +199,24 @@ def drainage_scenario(values: Mapping[str, Any], drive_velocity: float):
 class GuardedValuesMixin:
     """The guarded parameter and input values of a slave (FMI 2.0 and 3.0 adapters alike):
     ``fixed`` parameters refuse a change after initialisation, inputs refuse non-finite
-    reals. Expects ``_params``, ``_inputs``, ``initialized`` and a ``_coerce(name, value)``."""
+    reals. :meth:`_reset_slave_values` sets up what it expects besides a
+    ``_coerce(name, value)``."""
+
+    def _reset_slave_values(self) -> None:
+        """The adapter's bookkeeping at instantiation: times, the failure state, the values
+        and the declared interface (filled by ``add_parameter``/``add_input``/...)."""
+        self.start_time = 0.0
+        self.time = 0.0
+        self.initialized = False
+        self.failure: str | None = None
+        self._failure_recoverable = False
+        self.last_error: str | None = None
+        self._params: dict[str, Any] = {}
+        self._inputs: dict[str, Any] = {}
+        self._kinds: dict[str, str] = {}
+        self._outputs: list[str] = []
+        #: output -> the inputs it depends on directly (written as ``dependencies``)
+        self._dependencies: dict[str, tuple[str, ...]] = {}
 
     def _set_parameter(self, name: str, value: Any) -> None:
         value = self._coerce(name, value)
