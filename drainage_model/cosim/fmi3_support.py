@@ -236,14 +236,6 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
         _donate_references((self, self.log_queue, type(self)))
         raise FmuFatalError3(message)
 
-    def _guard(self, what: str, func: Callable[[], Any]) -> bool:
-        try:
-            func()
-            return True
-        except Exception as exc:
-            self.fail(f"{what} failed: {type(exc).__name__}: {exc}", traceback.format_exc())
-            return False
-
     # -- FMI callbacks ------------------------------------------------------------------------
 
     def setup_experiment(self, start_time: float) -> None:

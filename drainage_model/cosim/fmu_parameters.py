@@ -4,7 +4,8 @@ keys with FMI types, units, ranges and what 0 means where FMI has no "none"."""
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import traceback
+from collections.abc import Callable, Mapping
 from typing import Any
 
 __all__ = ["DRAINAGE_PARAMETER_SECTIONS", "NEVER", "UNIT_DEFINITIONS", "GuardedValuesMixin",
@@ -239,6 +240,16 @@ class GuardedValuesMixin:
 
     def param(self, name: str) -> Any:
         return self._params[name]
+
+    def _guard(self, what: str, func: Callable[[], Any]) -> bool:
+        """Run an FMI callback's body; an exception becomes the adapter's ``fail`` (logged with
+        its traceback, the instance failed) and ``False``, never an escape into the host."""
+        try:
+            func()
+            return True
+        except Exception as exc:
+            self.fail(f"{what} failed: {type(exc).__name__}: {exc}", traceback.format_exc())
+            return False
 
     def input(self, name: str) -> Any:
         return self._inputs[name]
