@@ -133,7 +133,7 @@ class Scene:
             else:
                 values = _bounce_values(True) if self.name == "bounce" else _values(COARSE)
                 velocity = 0.0 if self.name == "bounce" else 62e-9
-                solver = DrainageSolver(drainage_scenario(values, velocity))
+                solver = DrainageSolver.planned(drainage_scenario(values, velocity))
                 solver.set_motor_stop(False)
                 rows = []
                 for t in grid:

@@ -7,7 +7,7 @@ drive velocity and stop at every communication point ``k h``:
   would; unzipping and deleting the ~30 files cost another ~25 ms per run here): read the
   model description, load, instantiate, initialise (= build the solver), one ``fmi2DoStep``
   per point, fmpy's recorder reading all outputs per point, terminate, free;
-* direct: ``DrainageSolver(scenario)`` + ``advance_to(t_k)`` + ``outputs()`` per point.
+* direct: ``DrainageSolver.planned(scenario)`` + ``advance_to(t_k)`` + ``outputs()`` per point.
 
 Work and time are reported together (STYLE item 15): solver steps and right-hand-side
 evaluations (identical on both sides: same calls), communication points, best-of-N wall time,
@@ -49,7 +49,7 @@ VELOCITY = 62e-9
 
 def run_direct(values: dict, times: np.ndarray) -> tuple[float, dict]:
     t0 = time.perf_counter()
-    solver = DrainageSolver(drainage_scenario(values, VELOCITY))
+    solver = DrainageSolver.planned(drainage_scenario(values, VELOCITY))
     solver.set_motor_stop(False)
     rows = [solver.outputs()]
     for k in range(times.size - 1):

@@ -292,7 +292,7 @@ def main(argv=None) -> None:
     for name in args.cases:
         sc = cases()[name]
         assert sc.protocol.motor_stop_time is None, "the IDA driver assumes one smooth segment"
-        base = DrainageSolver(sc)
+        base = DrainageSolver.planned(sc)
         K = full_elastic_matrix(base)
         t_grid = output_times(sc.protocol.end_time, sc.protocol.output_interval)
         ref_res = run_ours(with_numerics(sc, rtol=REF_RTOL, atol=REF_ATOL), base, K)[2]

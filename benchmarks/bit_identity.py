@@ -115,6 +115,11 @@ def _digest_result(res) -> str:
     return d.hexdigest()
 
 
+#: The solver on the scenario's accuracy plan, as the FMUs build it (``DrainageSolver.planned``;
+#: the constructor itself at revisions without that factory).
+_planned = getattr(DrainageSolver, "planned", DrainageSolver)
+
+
 def _replace(s: Scenario, **sections) -> Scenario:
     """``dataclasses.replace`` per section, not ``Scenario.replace``: this script also runs
     at revisions that predate it."""
@@ -127,7 +132,7 @@ def _fmu_like(scenario: Scenario, dt: float, steps: int, *, changes=None) -> str
     at step ``steps // 2`` is restored after the end and the second half is run again; both
     halves must agree bit for bit (asserted) and go into the digest."""
     d = _Digest()
-    sol = DrainageSolver(scenario)
+    sol = _planned(scenario)
     changes = changes or {}
     saved = None
     first, again = [], []

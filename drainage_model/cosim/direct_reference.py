@@ -29,7 +29,7 @@ def constant_force_reference(values: Mapping[str, Any], grid: Sequence[float],
     from ..solver.stepper import DrainageSolver
     from .fmi_support import drainage_scenario
 
-    solver = DrainageSolver(drainage_scenario(values, drive_velocity))
+    solver = DrainageSolver.planned(drainage_scenario(values, drive_velocity))
     solver.set_motor_stop(False)
 
     def row():

@@ -103,7 +103,7 @@ class DrainageCore:
 
         values = {p["name"]: self.param(p["name"]) for p in drainage_parameters()}
         scenario = drainage_scenario(values, self.input("drive_velocity"))
-        solver = DrainageSolver(scenario)
+        solver = DrainageSolver.planned(scenario)
         solver.set_motor_stop(self.input("motor_stop"))
         self._solver = solver
         self._contact = False

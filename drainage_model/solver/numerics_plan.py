@@ -39,8 +39,8 @@ from .error_estimate import (
 )
 from .protocol_run import run_protocol
 
-__all__ = ["NumericsPlan", "companion_grid", "default_grid", "plan_numerics", "refined_plan",
-           "rtol_for"]
+__all__ = ["NumericsPlan", "companion_grid", "default_grid", "explicit_plan", "plan_numerics",
+           "refined_plan", "rtol_for"]
 
 #: The run is aimed at this fraction of the accuracy (the pilot's prediction is good to
 #: ~+-20 %; a miss costs a refinement run).
@@ -182,7 +182,9 @@ def _surface_force_panels(scenario, pilot, zone: float) -> int:
     return int(min(MAX_AUTO_PANELS, max(MIN_AUTO_PANELS, panels)))
 
 
-def _explicit(scenario) -> NumericsPlan:
+def explicit_plan(scenario) -> NumericsPlan:
+    """The plan of an explicit ``numerics.radial_nodes``: :func:`default_grid` and
+    :func:`rtol_for`, fixed by the scenario alone (no pilot run)."""
     grid = default_grid(scenario)
     rtol = rtol_for(scenario)
     return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
@@ -203,7 +205,7 @@ def plan_numerics(scenario, make_solver: Callable[..., object]) -> NumericsPlan:
 
     nm = scenario.numerics
     if nm.radial_nodes is not None:
-        return _explicit(scenario)
+        return explicit_plan(scenario)
     wall0 = _time.perf_counter()
     key = plan_key(scenario)
     cached = load_plan(key)

@@ -141,8 +141,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
         from .forecast import forecast_run
 
         notify(forecast_run(scenario, plan, companion=error_estimate))
-    sol = DrainageSolver(scenario, grid=plan.grid, rtol=plan.rtol, max_step=plan.max_step)
-    sol.plan = plan
+    sol = DrainageSolver(scenario, plan)
     setup_time = _time.perf_counter() - wall0
     opts = dict(track_shape=track_shape, min_dimple_depth=min_dimple_depth,
                 keep_gaps=error_estimate or keep_gaps)

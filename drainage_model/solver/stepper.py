@@ -8,6 +8,17 @@ locates the events between steps (contact, snap, collapse:
 breakpoints (:mod:`~drainage_model.solver.motor_drive`), integrates a free sphere's energy
 budget, and serialises the integrator's and the drive's state for the FMUs.
 
+Construction builds and runs nothing (cf. scipy's ``OdeSolver`` and SUNDIALS' setup calls):
+``DrainageSolver(scenario, plan)`` on a
+:class:`~drainage_model.solver.numerics_plan.NumericsPlan`, ``DrainageSolver(scenario,
+grid=..., rtol=...)`` on a grid of the caller's own, or ``DrainageSolver(scenario)`` when an
+explicit ``numerics.radial_nodes`` fixes the grid. The grid that meets ``numerics.accuracy``
+comes from a pilot pair of runs, which belongs to the plan: :meth:`DrainageSolver.planned`
+makes the plan (:func:`~drainage_model.solver.numerics_plan.plan_numerics`, cached by
+:mod:`~drainage_model.solver.plan_cache`) and then constructs; the FMUs, their direct
+references and :func:`~drainage_model.solver.simulation.simulate` build that way, so one
+scenario gives them the same grid bit for bit.
+
 Contract (cf. scipy ``OdeSolver``):
 
 * ``advance_to(t)`` integrates from ``self.t`` to exactly ``t`` (``t >= self.t``). It returns
@@ -34,7 +45,13 @@ from .diagnostics import Outputs, power
 from .errors import DrainageSolverError
 from .film_model import VDW_CONTACT_GAP, DrainageModel
 from .ndf_integrator import NDFIntegrator
-from .numerics_plan import default_grid, plan_numerics, rtol_for  # noqa: F401  (default_grid re-exported)
+from .numerics_plan import (  # noqa: F401  (default_grid re-exported)
+    NumericsPlan,
+    default_grid,
+    explicit_plan,
+    plan_numerics,
+    rtol_for,
+)
 from .result import ContactEvent
 from .solver_base import SolverBase
 
@@ -52,26 +69,25 @@ STATE_KEYS = ("version", "n", "t", "D", "order", "n_equal", "h_abs", "p_peak", "
 class DrainageSolver(SolverBase):
     """Adaptive implicit integrator of the stratified EHD drainage model (see module doc)."""
 
-    def __init__(self, scenario, *, grid: RadialGrid | None = None,
-                 elastic_matrix: np.ndarray | None = None, rtol: float | None = None,
-                 max_step: float | None = None,
+    def __init__(self, scenario, plan: NumericsPlan | None = None, *,
+                 grid: RadialGrid | None = None, elastic_matrix: np.ndarray | None = None,
+                 rtol: float | None = None, max_step: float | None = None,
                  model_type: Callable[..., DrainageModel] = DrainageModel):
-        """``grid``/``rtol`` override the scenario's numerics; without a ``grid`` the plan of
-        :func:`~drainage_model.solver.numerics_plan.plan_numerics` is used (``self.plan``):
-        the grid that meets ``numerics.accuracy`` (computed by the plan's pilot pair of cheap
-        runs, or its cache), or the classic :func:`default_grid` of an explicit
-        ``numerics.radial_nodes``. ``model_type``: builds the model from ``(scenario, grid,
-        elastic_matrix, counters)``, e.g. a :class:`DrainageModel` subclass (a test harness
-        replacing a force law or the layer's load)."""
+        """Build the model and the integrator; run nothing (module doc, "Construction").
+
+        ``plan``: the grid, rtol and largest step to use (``self.plan``); ``grid`` with
+        optional ``rtol`` (else :func:`rtol_for`) and ``max_step`` (else unlimited): a grid
+        of the caller's own (``self.plan`` is None). With neither, an explicit
+        ``numerics.radial_nodes`` gives :func:`explicit_plan`; an automatic one needs the
+        accuracy plan's pilot pair, so it is refused: build with :meth:`planned`.
+        ``elastic_matrix``: the grid's matrix if the caller has it. ``model_type``: builds
+        the model from ``(scenario, grid, elastic_matrix, counters)``, e.g. a
+        :class:`DrainageModel` subclass (a test harness replacing a force law or the layer's
+        load)."""
         limit_blas_threads()
-        self.plan = None
-        if grid is None:
-            self.plan = plan_numerics(scenario, DrainageSolver)
-            grid = self.plan.grid
-            if rtol is None:
-                rtol = self.plan.rtol
-            if max_step is None:
-                max_step = self.plan.max_step
+        self.plan = _plan_of(scenario, plan, grid, rtol, max_step)
+        if self.plan is not None:
+            grid, rtol, max_step = self.plan.grid, self.plan.rtol, self.plan.max_step
         K = elastic_matrix if elastic_matrix is not None else elastic_matrix_for(scenario, grid)
         self.stats = dict(steps=0, rejected_steps=0, newton_iterations=0, nfev=0, njev=0,
                           lu_decompositions=0, error_estimate=0.0)
@@ -82,6 +98,15 @@ class DrainageSolver(SolverBase):
             model, rtol=self.rtol, atol=self.atol,
             max_step=math.inf if max_step is None else float(max_step), stats=self.stats,
             y0=model.initial_state())
+
+    @classmethod
+    def planned(cls, scenario, **options) -> DrainageSolver:
+        """The solver on the plan that meets ``numerics.accuracy``: :func:`plan_numerics`
+        (the pilot pair, or its cache; :func:`explicit_plan` for an explicit
+        ``numerics.radial_nodes``), then the constructor. ``options``: ``elastic_matrix``,
+        ``model_type`` (the pilots always run the plain model, so the plan, and the cache,
+        depend on the scenario alone)."""
+        return cls(scenario, plan_numerics(scenario, DrainageSolver), **options)
 
     # ------------------------------------------------------------------ state at t
     @property
@@ -296,3 +321,33 @@ class DrainageSolver(SolverBase):
         c = st["contact"]
         self.contact = (ContactEvent(float(c[0]), float(c[1]), self.contact_kind)
                         if bool(st["has_contact"]) else None)
+
+
+def _plan_of(scenario, plan: NumericsPlan | None, grid: RadialGrid | None, rtol: float | None,
+             max_step: float | None) -> NumericsPlan | None:
+    """The plan a constructor's arguments name (None: the caller's own ``grid``), or a clear
+    error for arguments that contradict each other or would need a pilot run."""
+    if plan is not None:
+        if not isinstance(plan, NumericsPlan):
+            raise TypeError(f"plan = {plan!r} is invalid: must be a NumericsPlan "
+                            "(drainage_model.solver.numerics_plan.plan_numerics)")
+        given = [k for k, v in (("grid", grid), ("rtol", rtol), ("max_step", max_step))
+                 if v is not None]
+        if given:
+            raise ValueError(f"{', '.join(given)} given with a plan, which fixes the grid, "
+                             "rtol and max_step: pass either plan or grid (with rtol and "
+                             "max_step)")
+        return plan
+    if grid is not None:
+        return None
+    if rtol is not None or max_step is not None:
+        raise ValueError("rtol and max_step go with an explicit grid: pass grid=... with "
+                         "them, or a plan")
+    if scenario.numerics.radial_nodes is None:
+        raise ValueError(
+            f"numerics.radial_nodes = None (automatic) with numerics.accuracy = "
+            f"{scenario.numerics.accuracy!r} m: the grid comes from the accuracy plan, "
+            "whose pilot pair of runs the constructor does not make; build with "
+            "DrainageSolver.planned(scenario) (the plan, from its cache when it ran "
+            "before), or pass plan=plan_numerics(scenario, DrainageSolver), or grid=...")
+    return explicit_plan(scenario)

@@ -24,7 +24,7 @@ from drainage_model.scenario.parameters import (
     Protocol,
 )
 from drainage_model.solver.film_model import DrainageModel
-from drainage_model.solver.stepper import DrainageSolver
+from drainage_model.solver.stepper import DrainageSolver, default_grid
 
 # a 1 mm steel ball in water-like oil: 6 pi eta R^2 = 1.885e-8 kg/s
 R, ETA, D0, U0 = 1e-3, 1e-3, 5e-6, 1e-3
@@ -144,7 +144,7 @@ def test_free_sphere_state_restores_bit_identically():
 
 def test_mass_zero_is_todays_massless_sphere():
     base = Scenario()
-    sol = DrainageSolver(base)
+    sol = DrainageSolver(base, grid=default_grid(base))
     assert not sol.free and sol.n_y == sol.n
 
 

@@ -75,7 +75,7 @@ def test_runs_with_a_cached_plan_are_bit_identical(cache):
         assert r.error_estimate == a.error_estimate
         assert r.stats["steps"] == a.stats["steps"]
     # a solver rebuilt from the scenario (what an FMU instance does) gets the same plan
-    _same_plan(DrainageSolver(S).plan, _fresh(S))
+    _same_plan(DrainageSolver.planned(S).plan, _fresh(S))
 
 
 def test_key_follows_the_parameters_and_the_trajectory_bytes_not_the_name(cache, tmp_path):

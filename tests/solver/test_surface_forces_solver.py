@@ -24,7 +24,7 @@ from drainage_model.scenario.parameters import (
     Protocol,
     SurfaceForces,
 )
-from drainage_model.solver.stepper import VDW_CONTACT_GAP, DrainageSolver
+from drainage_model.solver.stepper import VDW_CONTACT_GAP, DrainageSolver, default_grid
 
 R, ETA, A = 19.1e-3, 0.2, 4e-19
 F0, D_STOP, K = 0.19e-3, 150e-9, 165.3
@@ -196,7 +196,7 @@ def test_no_surface_forces_no_cost():
     base = Scenario()
     inactive = dc.replace(base, surface_forces=SurfaceForces(debye_length=10e-9))
     assert not inactive.surface_forces.active
-    assert DrainageSolver(inactive).surface is None
+    assert DrainageSolver(inactive, grid=default_grid(inactive)).surface is None
     a, b = simulate(base), simulate(inactive)
     assert a.stats["steps"] == b.stats["steps"]
     np.testing.assert_array_equal(a.central_gap, b.central_gap)

@@ -53,7 +53,7 @@ def run_dimensionless(case: Case, scenario=None, n_out: int = N_OUT,
     Fs = case.eta * case.V * case.R**2 / case.h0
     if stepping:
         end = case.end_time()  # the segments' end (a file's end time may differ by rounding)
-        sol = DrainageSolver(s)
+        sol = DrainageSolver.planned(s)
         t_out = end * (np.arange(n_out + 1) / n_out)
         t_out[-1] = end
         times, rows = [0.0], [sol.outputs()]
@@ -196,7 +196,7 @@ _ACC_REFERENCE: dict[str, tuple[dict, object]] = {}
 
 def _planned(case: Case) -> tuple[dict, object]:
     s = case.scenario()
-    plan = DrainageSolver(s).plan
+    plan = DrainageSolver.planned(s).plan
     return run_dimensionless(case, s), plan
 
 
@@ -230,8 +230,8 @@ def test_accuracy_driven_plan_breaks_invariance_without_the_zone_depth():
     case = ACCURACY_PROBLEMS["layered-approach"]
     big = scaled(case, 1.0, 10.0, 1.0, 1.0)
     fixed = with_(big, zone_depth_hat=case.zone_depth_hat / 10.0)
-    plan_scaled = DrainageSolver(big.scenario()).plan
-    plan_fixed = DrainageSolver(fixed.scenario()).plan
+    plan_scaled = DrainageSolver.planned(big.scenario()).plan
+    plan_fixed = DrainageSolver.planned(fixed.scenario()).plan
     assert plan_fixed.grid.n_nodes != plan_scaled.grid.n_nodes or \
         plan_fixed.zone_radius != pytest.approx(plan_scaled.zone_radius, rel=1e-3)
 

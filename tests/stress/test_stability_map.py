@@ -335,7 +335,7 @@ def test_stiff_coating_prescribed_motion_fails_only_next_to_contact(E):
     s = _fig4b(coating=dict(model="half_space", thickness=None, youngs_modulus=E),
                fluid=dict(shifted_plane=0.0),
                apparatus=dict(spring_constant=math.inf))
-    sol = DrainageSolver(s)
+    sol = DrainageSolver.planned(s)
     try:
         r = simulate(s, solver=sol)
     except DrainageSolverError as exc:
@@ -359,7 +359,7 @@ def test_rigid_prescribed_motion_ends_at_the_contact(hs):
                             poisson_ratio=None),
                fluid=dict(shifted_plane=hs), apparatus=dict(spring_constant=math.inf))
     with np.errstate(invalid="ignore"):
-        r = simulate(s, solver=DrainageSolver(s))
+        r = simulate(s, solver=DrainageSolver.planned(s))
     assert r.contact is not None
     assert r.time[-1] <= r.contact.time
     assert np.all(np.isfinite(r.central_gap)) and np.all(np.isfinite(r.hydrodynamic_force))

@@ -37,7 +37,7 @@ class DirectDrainage:
     def __init__(self, values: dict, drive_velocity: float = 62e-9, motor_stop: bool = False):
         from drainage_model.solver.stepper import DrainageSolver
 
-        self.solver = DrainageSolver(drainage_scenario(values, drive_velocity))
+        self.solver = DrainageSolver.planned(drainage_scenario(values, drive_velocity))
         self.solver.set_motor_stop(motor_stop)
         self.velocity = drive_velocity
         self.motor_stop = motor_stop

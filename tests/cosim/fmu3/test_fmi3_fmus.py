@@ -28,7 +28,7 @@ def _direct_solver():
     from drainage_model.solver.stepper import DrainageSolver
 
     values = {p["name"]: p["start"] for p in drainage_parameters()}
-    return DrainageSolver(drainage_scenario(values, 62e-9))
+    return DrainageSolver.planned(drainage_scenario(values, 62e-9))
 
 
 class _Slave:

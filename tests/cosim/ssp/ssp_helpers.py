@@ -36,7 +36,7 @@ def contact_values(result) -> tuple[dict, float]:
 def _solver(values, velocity):
     from drainage_model.solver.stepper import DrainageSolver
 
-    return DrainageSolver(drainage_scenario(values, velocity))
+    return DrainageSolver.planned(drainage_scenario(values, velocity))
 
 
 def _row(solver) -> dict[str, float]:

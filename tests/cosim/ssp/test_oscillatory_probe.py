@@ -59,7 +59,8 @@ def _replay(result):
     from drainage_model.solver.stepper import DrainageSolver
 
     values, _bound = contact_values(result)
-    solver = DrainageSolver(drainage_scenario(values, result.variables["motor.drive_velocity"][0]))
+    solver = DrainageSolver.planned(
+        drainage_scenario(values, result.variables["motor.drive_velocity"][0]))
     v = result.applied["contact.drive_velocity"]
     rows = [solver.outputs()]
     for k in range(1, result.time.size):
@@ -137,7 +138,7 @@ def test_probe_on_libcosim(probe_runs):
 
     res = runs[-1]
     values, bound = contact_values(res)
-    solver = DrainageSolver(drainage_scenario(values, bound))
+    solver = DrainageSolver.planned(drainage_scenario(values, bound))
     force = [solver.outputs().hydrodynamic_force]
     for x in res.time[1:]:
         solver.advance_to(float(x))
@@ -165,7 +166,7 @@ def test_a_cycle_stepped_at_its_breakpoints_is_bit_identical(ssp_fmu_dir, tmp_pa
     np.testing.assert_array_equal(res.applied["contact.drive_velocity"][1:],
                                   [program.segment_velocity(x) for x in res.time[:-1]])
     values, _bound = contact_values(res)
-    solver = DrainageSolver(drainage_scenario(values, program.velocity(0.0)))
+    solver = DrainageSolver.planned(drainage_scenario(values, program.velocity(0.0)))
     rows = [solver.outputs()]
     breaks = list(program.breakpoints(30.0))
     for x in res.time[1:]:
