@@ -18,8 +18,9 @@ results bit for bit, order included, ``wall_time`` and the timing header excepte
 * ``run``: ``drainage run -o DIR`` SIGKILLed at a random moment: any ``timeseries.csv`` /
   ``profiles.csv`` present is complete (all rows);
 * ``fmu``: ``benchmarks/fmu_load_probe.py`` in a subprocess: 1e5 communication steps of one
-  SoftContactDrainage instance, and 1000 instantiate/free cycles: resident memory flat within
-  10 % after warm-up, no file descriptor or temporary directory left.
+  SoftContactDrainage instance, and 1000 instantiate/free cycles of the FMI 2.0 and of the
+  FMI 3.0 FMU: resident memory flat within 10 % after warm-up, no file descriptor or
+  temporary directory left.
 
 The sweeps use a small grid (40 radial nodes, 40 s: ~0.3 s a case) and, for speed, one local
 Dask cluster started here (a scheduler and two workers as subprocesses on 127.0.0.1) that the
@@ -460,33 +461,38 @@ def section_run(work: Path, n_trials: int, rng: random.Random) -> list[Trials]:
 def section_fmu(work: Path, steps: int, cycles: int) -> list[Trials]:
     from drainage_model.cosim.fmu_build import build_fmus
 
-    fmu = build_fmus(work / "fmu", ["SoftContactDrainage"])[0]
+    fmu2 = build_fmus(work / "fmu", ["SoftContactDrainage"])[0]
+    fmu3 = build_fmus(work / "fmu3", ["SoftContactDrainage"], fmi_version=3)[0]
     tmp = work / "fmu-tmp"
     tmp.mkdir()
     rows = []
-    for what, args in (("steps", ["--steps", str(steps), "--cycles", "0"]),
-                       ("cycles", ["--steps", "0", "--cycles", str(cycles)])):
+    for what, fmu, args in (("steps", fmu2, ["--steps", str(steps), "--cycles", "0"]),
+                            ("cycles", fmu2, ["--steps", "0", "--cycles", str(cycles)]),
+                            ("cycles", fmu3, ["--steps", "0", "--cycles", str(cycles)])):
         proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "fmu_load_probe.py"),
                                str(fmu), *args], env={**env(), "TMPDIR": str(tmp)},
                               capture_output=True, text=True, timeout=1800)
         lines = proc.stdout.strip().splitlines()
         data = json.loads(lines[-1]) if lines else {"error": proc.stderr[-500:]}
         d = data.get(what, {})
+        version, host = ("2.0", "FMU2Slave") if fmu is fmu2 else ("3.0", "FMU3Slave")
         title = (f"FMU run for {steps:,} communication steps" if what == "steps" else
-                 f"FMU instantiated and freed {cycles:,} times")
-        row = Trials(title, "one process (fmpy FMU2Slave), SoftContactDrainage, 40 nodes")
+                 f"FMU (FMI {version}) instantiated and freed {cycles:,} times")
+        row = Trials(title, f"one process (fmpy {host}), SoftContactDrainage, 40 nodes")
         ok = (proc.returncode == 0 and d.get("flat") is True and
               d.get("fds_after") == d.get("fds_before") and data.get("tmp_left") == [])
+        unit = "step" if what == "steps" else "cycle"
         note = (f"RSS {d.get('rss_after_warm_up_mb', float('nan')):.1f} -> "
                 f"{d.get('rss_end_mb', float('nan')):.1f} MB "
-                f"({100 * d.get('growth', float('nan')):+.1f} %), fds "
+                f"({100 * d.get('growth', float('nan')):+.1f} %, "
+                f"{d.get('slope_bytes', float('nan')) / 1e3:.2f} kB per {unit}), fds "
                 f"{d.get('fds_before')} -> {d.get('fds_after')}, temporary entries left "
                 f"{len(data.get('tmp_left', [])) if 'tmp_left' in data else '?'}, "
                 f"{d.get('wall_time', float('nan')):.0f} s")
         leaks = [t for t, bad in (
             (f"resident memory {100 * d.get('growth', float('nan')):+.1f} % after warm-up "
-             f"({d.get('growth_per_unit_bytes', float('nan')) / 1e3:.0f} kB per "
-             f"{'step' if what == 'steps' else 'cycle'})", d.get("flat") is not True),
+             f"({d.get('growth_per_unit_bytes', float('nan')) / 1e3:.0f} kB per {unit})",
+             d.get("flat") is not True),
             ("file descriptors left", d.get("fds_after") != d.get("fds_before")),
             ("temporary entries left", data.get("tmp_left") != [])) if bad]
         row.add(ok, note, failure="; ".join(leaks) or data.get("error", ""))
@@ -495,6 +501,123 @@ def section_fmu(work: Path, steps: int, cycles: int) -> list[Trials]:
 
 
 # ------------------------------------------------------------------------------ table
+#: The FMU section of ``docs/reliability.md`` (static: the analysis behind the FMU rows).
+FMU_SECTION = """\
+## FMUs under long load
+
+`benchmarks/fmu_load_probe.py FMU --steps 0 --cycles 1000` instantiates, initialises, steps
+twice, terminates and frees the SoftContactDrainage FMU (40 nodes) 1000 times in one process
+(fmpy's `FMU2Slave`/`FMU3Slave`, the binary loaded once) and samples the resident memory; the
+growth counts from the sample after the first 100 cycles. Measured on the shared 2-core
+machine (pythonfmu 0.7.0, pythonfmu3 0.3.32, fmpy 0.3, Python 3.11):
+
+| FMU | RSS before the fix | per cycle | RSS now | per cycle |
+|---|---|---:|---|---:|
+| FMI 2.0 (pythonfmu) | 56.2 -> 71.1 MB (+26.6 %) | 17.4 kB | 54.5 -> 56.3 MB (+3.4 %) | 2.2 kB |
+| FMI 3.0 (pythonfmu3) | 55.6 -> 57.4 MB (+3.2 %) | 2.1 kB | 55.1 -> 55.1 MB (+0.05 %) | 0.04 kB |
+
+What each instantiation kept (tracemalloc snapshots 100 cycles apart, `gc.get_objects()`
+counted by type, `sys.path`, weak references to the instance):
+
+1. **Two class objects and a module namespace (FMI 2.0).** pythonfmu 0.7.0's `findClass`
+   (`PySlaveInstance.cpp`) imports the slave script, then compiles and executes the script's
+   text a second time (module dictionary as globals, a new dictionary as locals) and, for each
+   class that execution defines, takes `PySequence_List(cls.__mro__)` and never releases it:
+   every class the second execution defines stays alive, and with it its methods' globals,
+   the whole script module. A script that defines its slave class therefore keeps one class
+   per instantiation (two with the script re-imported at each instantiation, which the FMUs
+   need: a cached script would keep a `drainage_model` copy whose folder fmpy deleted).
+   Measured: 2 `ABCMeta` objects, 1 `ModuleSpec` and 1 `SourceFileLoader` per cycle, 16 kB a
+   cycle by tracemalloc, 5 kB of it in `fmi2Instantiate` itself. Fixed: the slave scripts in
+   `fmu_src/` define nothing; they import their class from
+   `drainage_model.cosim.fmi2_slaves` (defined once per process), so the second execution
+   defines no new class.
+2. **A reference taken from the script module's dictionary (FMI 2.0).** The same function
+   ends with `Py_DECREF(pGlobals)` on the dictionary of `PyModule_GetDict`, a borrowed
+   reference: one reference too few per instantiation. A script that defines functions hides
+   it (their globals hold references that are never released); a script that only imports
+   crashes at the second `fmi2Instantiate` (segmentation fault, reproduction below). Fixed:
+   the script ends with `balance_script_globals(globals(), locals())`
+   (`drainage_model.cosim.fmu_process`), which gives the dictionary one reference in the
+   second execution only (`locals()` is not `globals()` there).
+3. **A `sys.path` entry (both versions).** The `PySlaveInstance` constructor inserts the
+   resources folder at `sys.path[0]` at every instantiation. Fixed:
+   `drop_repeated_resources_path` removes the repeats at instantiation.
+4. **The freed instance itself, until a full garbage collection (both versions).** The
+   getters and setters of the FMU variables were closures over the instance, which put it in
+   reference cycles: at `fmi2FreeInstance` pythonfmu drops its one reference, but the instance,
+   its solver and its matrices lived on until the cyclic garbage collector ran (a weak
+   reference to the instance was still alive after `fmi2FreeInstance`, dead after
+   `gc.collect()`). Over the first 200 cycles this garbage made up most of the growth (FMI 3.0:
+   8 kB a cycle). Fixed: the closures hold a weak proxy of the instance; the instance and its
+   solver are now freed inside `fmi2FreeInstance`/`fmi3FreeInstance` (checked by weak
+   reference for all seven FMUs).
+
+What pythonfmu 0.7.0 still keeps per `fmi2Instantiate` (all in `findClass` and the
+constructor, not reachable from Python; the slave class's reference count grows by one per
+cycle): the list of the class's `__mro__` (9 entries, 136 bytes), `PyObject_Repr` of each
+entry and its `PyUnicode_AsUTF8String` bytes (868 + 724 bytes), the UTF-8 bytes of the class
+name (52 bytes) and the resources string given to `PyList_Insert`, which does not steal it
+(75 bytes): 1.86 kB by `sys.getsizeof`; tracemalloc attributes 2.0 kB a cycle (24 blocks) to
+the `fmi2Instantiate` call. pythonfmu3 keeps only the resources string. The fixes upstream
+are `Py_DECREF` of the list, the two intermediates and the string, and no `Py_DECREF` of
+`pGlobals`.
+
+Minimal reproduction with pythonfmu 0.7.0 and fmpy (a slave script `Minimal.py`, built with
+`python -m pythonfmu build -f Minimal.py`):
+
+<!-- not-run: needs a built FMU; the measured output is given below -->
+```python
+from pythonfmu import Fmi2Slave
+
+
+class Minimal(Fmi2Slave):
+    def do_step(self, current_time, step_size):
+        return True
+```
+
+and the host:
+
+<!-- not-run: needs a built FMU; the measured output is given below -->
+```python
+import gc
+import os
+import sys
+
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+
+unzipdir = str(extract("Minimal.fmu"))
+md = read_model_description(unzipdir, validate=False)
+slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="Minimal")
+for n in range(1, 4):
+    slave.instantiate()
+    slave.freeInstance()
+    gc.collect()
+    classes = [o for o in gc.get_objects() if isinstance(o, type) and o.__name__ == "Minimal"]
+    resources = sum(p.startswith(unzipdir) for p in sys.path)
+    print(f"after {n} cycles: {len(classes)} classes named Minimal, "
+          f"{resources} sys.path entries of the FMU")
+sys.stdout.flush()
+os._exit(0)
+```
+
+prints
+
+```text
+after 1 cycles: 2 classes named Minimal, 1 sys.path entries of the FMU
+after 2 cycles: 3 classes named Minimal, 2 sys.path entries of the FMU
+after 3 cycles: 4 classes named Minimal, 3 sys.path entries of the FMU
+```
+
+With the class moved to a module `minimal_impl.py` (built in with
+`python -m pythonfmu build -f Minimal.py minimal_impl.py`) and `Minimal.py` reduced to
+`from minimal_impl import Minimal`, the host prints the first line and dies with a
+segmentation fault (exit code 139) in the second `instantiate()`: the script module's
+dictionary was freed under the live module.
+"""
+
+
 def table(rows: list[Trials], commands: list[str]) -> str:
     lines = [
         "# Reliability: fault trials",
@@ -533,11 +656,8 @@ def table(rows: list[Trials], commands: list[str]) -> str:
         "The machine was a shared 2-core one (other jobs running); the timing of the "
         "faults is random by design, so the table reports counts, not speed.",
         "",
-        "A failed FMU row is a leak: each `fmi2Instantiate` of a pythonfmu FMU executes the "
-        "FMU script's module again and the new class objects stay alive (tracemalloc "
-        "attributes about 21 kB a cycle to `fmi2Instantiate`, at the script's class "
-        "statement); the long run of one instance is flat. File handles and temporary "
-        "directories are not leaked.",
+        "What the FMU rows measure, what an instantiation used to keep and what pythonfmu "
+        "still keeps: [FMUs under long load](#fmus-under-long-load).",
         "",
         "The fast versions of these faults run in the test suite "
         "(`tests/science/test_sweep_resume.py`, `tests/cosim/fmu/test_fmu_long_load.py`).",
@@ -579,6 +699,8 @@ def table(rows: list[Trials], commands: list[str]) -> str:
         "record of a case is refused). A case whose workers keep dying (Dask's "
         "`allowed-failures`) is a failed case (its status says so). A lost scheduler ends "
         "the sweep with one line (exit 1) and the finished cases kept.",
+        "",
+        *FMU_SECTION.splitlines(),
         "",
     ]
     return "\n".join(lines)

@@ -10,6 +10,8 @@ descriptors from ``/proc/self/fd``, entries of the temporary directory ``TMPDIR`
   terminate and free an instance (the FMU extracted and its binary loaded once, as a
   repeated-run host does).
 
+FMI 2.0 (pythonfmu) and FMI 3.0 (pythonfmu3) FMUs alike (the version is read from the FMU).
+
 Memory is sampled ``--samples`` times along each load; "flat" means the last sample is within
 10 % of the sample taken after the warm-up (the first 10 % of the load: imports, the first
 instance's scipy, the elastic matrices). Prints one JSON object and leaves through
@@ -29,6 +31,7 @@ import argparse
 import json
 import os
 import shutil
+import statistics
 import sys
 import tempfile
 import time
@@ -54,34 +57,43 @@ def tmp_entries() -> list[str]:
 
 
 class Slave:
-    """The FMU's binary loaded once (fmpy ``FMU2Slave``); :meth:`start` instantiates and
-    initialises an instance, :meth:`free` terminates and frees it (FMI 2: the same loaded
-    library may instantiate again)."""
+    """The FMU's binary loaded once (fmpy ``FMU2Slave`` or ``FMU3Slave``, by the FMU's FMI
+    version); :meth:`start` instantiates and initialises an instance, :meth:`free`
+    terminates and frees it (the same loaded library may instantiate again)."""
 
     def __init__(self, md, unzipdir: str, parameters: dict[str, float]) -> None:
-        from fmpy.fmi2 import FMU2Slave
-
+        self.fmi3 = str(md.fmiVersion).startswith("3")
+        if self.fmi3:
+            from fmpy.fmi3 import FMU3Slave as host
+        else:
+            from fmpy.fmi2 import FMU2Slave as host
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                             modelIdentifier=md.coSimulation.modelIdentifier,
-                             instanceName="probe")
+        self.fmu = host(guid=md.instantiationToken if self.fmi3 else md.guid,
+                        unzipDirectory=unzipdir,
+                        modelIdentifier=md.coSimulation.modelIdentifier, instanceName="probe")
+        self.set_real, self.set_int, self.get_real = (
+            (self.fmu.setFloat64, self.fmu.setInt64, self.fmu.getFloat64) if self.fmi3 else
+            (self.fmu.setReal, self.fmu.setInteger, self.fmu.getReal))
         self.parameters = parameters
         self.outputs = [self.vr["central_gap"], self.vr["hydrodynamic_force"]]
 
     def start(self) -> None:
         self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
+        if self.fmi3:
+            self.fmu.enterInitializationMode(startTime=0.0)
+        else:
+            self.fmu.setupExperiment(startTime=0.0)
+            self.fmu.enterInitializationMode()
         for name, value in self.parameters.items():
             if name == "numerics.radial_nodes":
-                self.fmu.setInteger([self.vr[name]], [int(value)])
+                self.set_int([self.vr[name]], [int(value)])
             else:
-                self.fmu.setReal([self.vr[name]], [float(value)])
+                self.set_real([self.vr[name]], [float(value)])
         self.fmu.exitInitializationMode()
 
     def step(self, t: float, h: float) -> list[float]:
         self.fmu.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        return self.fmu.getReal(self.outputs)
+        return self.get_real(self.outputs)
 
     def free(self) -> None:
         self.fmu.terminate()
@@ -89,12 +101,18 @@ class Slave:
 
 
 def _flat(samples: list[int], n_total: int, at: list[int]) -> dict:
-    ref, i_ref = next((s, i) for s, i in zip(samples, at, strict=True)
-                      if i >= WARM_UP * n_total)
+    """Growth after the warm-up: last sample against the first one after it, and the
+    least-squares slope through all samples after it (bytes per step or cycle; less
+    sensitive than the end points to the page-sized steps of resident memory)."""
+    after = [(i, s) for s, i in zip(samples, at, strict=True) if i >= WARM_UP * n_total]
+    i_ref, ref = after[0]
     growth = samples[-1] / ref - 1.0
+    slope = (statistics.linear_regression([i for i, _ in after], [s for _, s in after]).slope
+             if len(after) > 1 else 0.0)
     return {"rss_after_warm_up_mb": ref / 2**20, "rss_end_mb": samples[-1] / 2**20,
             "growth": growth, "flat": growth <= FLAT,
-            "growth_per_unit_bytes": (samples[-1] - ref) / max(1, at[-1] - i_ref)}
+            "growth_per_unit_bytes": (samples[-1] - ref) / max(1, at[-1] - i_ref),
+            "slope_bytes": slope}
 
 
 def run_steps(md, unzipdir, params, n_steps: int, h: float, n_samples: int) -> dict:

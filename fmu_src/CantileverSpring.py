@@ -1,16 +1,9 @@
-"""CantileverSpring: the force sensor of the surface force apparatus (FMI 2.0 co-simulation).
+"""CantileverSpring (FMI 2.0 co-simulation FMU): the force sensor of the surface force apparatus.
 
-Equations (``F`` = ``hydrodynamic_force`` > 0 repulsive, ``k`` = ``spring_constant``,
-``F_s`` = ``stop_force``; Wang & Frechette 2018, eq. 6: ``k S = F``)::
-
-    deflection(t)   = F(t) / k                        (S, positive = spring pushed back)
-    stop_request(t) = latched  or  F(t) >= F_s
-
-``latched`` becomes true in ``doStep`` once ``F >= F_s`` was seen and never clears.
-``stop_force = 1e300`` (the default) means never. Both outputs depend directly on the input
-(declared as ``dependencies``). This FMU only *reports* the deflection: the spring balance that
-couples force and gap is solved inside SoftContactDrainage (a stiff algebraic loop must not
-be split across FMUs).
+pythonfmu's slave script. The slave class is
+:class:`drainage_model.cosim.fmi2_slaves.CantileverSpring` (its docstring documents the FMU);
+the script only imports it, because pythonfmu executes the script again at every
+instantiation and keeps what that execution defines.
 """
 
 # Several FMUs in one process share module names. fmpy deletes an FMU's extracted folder
@@ -26,17 +19,7 @@ for _pkg in ("drainage_model", "pythonfmu"):
         for _name in [m for m in _sys.modules if m == _pkg or m.startswith(_pkg + ".")]:
             del _sys.modules[_name]
 
-from pythonfmu import DefaultExperiment
+from drainage_model.cosim.fmi2_slaves import CantileverSpring  # noqa: E402, F401
+from drainage_model.cosim.fmu_process import balance_script_globals  # noqa: E402
 
-from drainage_model.cosim.fmi_support import GuardedSlave
-from drainage_model.cosim.fmu_models import CantileverSpringCore
-
-
-class CantileverSpring(CantileverSpringCore, GuardedSlave):
-    """FMI 2.0 adapter of :class:`drainage_model.cosim.fmu_models.CantileverSpringCore`."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=120.0,
-                                                    step_size=0.5)
-        self._declare()
+balance_script_globals(globals(), locals())

@@ -1,7 +1,9 @@
-"""DriveMotor: the motor that drives the base of the cantilever spring (FMI 2.0 co-simulation).
+"""DriveMotor (FMI 2.0 co-simulation FMU): the motor that drives the base of the cantilever spring.
 
-The FMI 2.0 adapter of :class:`drainage_model.cosim.fmu_motor.DriveMotorCore`; its docstring
-gives the equations, the motor program and the stop logic.
+pythonfmu's slave script. The slave class is
+:class:`drainage_model.cosim.fmi2_slaves.DriveMotor` (its docstring documents the FMU);
+the script only imports it, because pythonfmu executes the script again at every
+instantiation and keeps what that execution defines.
 """
 
 # Several FMUs in one process share module names. fmpy deletes an FMU's extracted folder
@@ -17,17 +19,7 @@ for _pkg in ("drainage_model", "pythonfmu"):
         for _name in [m for m in _sys.modules if m == _pkg or m.startswith(_pkg + ".")]:
             del _sys.modules[_name]
 
-from pythonfmu import DefaultExperiment
+from drainage_model.cosim.fmi2_slaves import DriveMotor  # noqa: E402, F401
+from drainage_model.cosim.fmu_process import balance_script_globals  # noqa: E402
 
-from drainage_model.cosim.fmi_support import GuardedSlave
-from drainage_model.cosim.fmu_motor import BREAKPOINT_SNAP, DriveMotorCore  # noqa: F401
-
-
-class DriveMotor(DriveMotorCore, GuardedSlave):
-    """FMI 2.0 adapter of :class:`drainage_model.cosim.fmu_motor.DriveMotorCore`."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=120.0,
-                                                    step_size=0.5)
-        self._declare()
+balance_script_globals(globals(), locals())

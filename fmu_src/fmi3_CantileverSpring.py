@@ -1,7 +1,12 @@
-"""CantileverSpring as an FMI 3.0 co-simulation FMU (pythonfmu3): the FMI 3.0 adapter of
-:class:`drainage_model.cosim.fmu_models.CantileverSpringCore`, the same model, parameters,
-names, units and ranges as the FMI 2.0 ``CantileverSpring.py``. The file name differs from the
-FMI 2.0 script so that both can be loaded in one process (pythonfmu module names are global).
+"""CantileverSpring as an FMI 3.0 co-simulation FMU (pythonfmu3): the same model,
+parameters, names, units and ranges as the FMI 2.0 ``CantileverSpring.py``. The file name
+differs from the FMI 2.0 script so that both can be loaded in one process (pythonfmu module
+names are global).
+
+pythonfmu3's slave script; the slave class is
+:class:`drainage_model.cosim.fmi3_slaves.CantileverSpring`. pythonfmu3 finds the class by
+the text of its ``class`` line, so the script defines an empty subclass (imported anew, and
+freed, at every instantiation); everything else is defined once in the package.
 """
 
 # fmpy deletes an FMU's extracted folder after simulate_fmu: drop packages a previous FMU
@@ -15,17 +20,10 @@ for _pkg in ("drainage_model", "pythonfmu3"):
         for _name in [m for m in _sys.modules if m == _pkg or m.startswith(_pkg + ".")]:
             del _sys.modules[_name]
 
-from pythonfmu3 import DefaultExperiment, Fmi3Slave
+from pythonfmu3 import Fmi3Slave  # noqa: E402
 
-from drainage_model.cosim.fmi3_support import GuardedSlave3
-from drainage_model.cosim.fmu_models import CantileverSpringCore
+from drainage_model.cosim import fmi3_slaves  # noqa: E402
 
 
-class CantileverSpring(CantileverSpringCore, GuardedSlave3, Fmi3Slave):
-    """FMI 3.0 CantileverSpring."""
-
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
-        self.default_experiment = DefaultExperiment(start_time=0.0, stop_time=120.0,
-                                                    step_size=0.5)
-        self._declare()
+class CantileverSpring(fmi3_slaves.CantileverSpring, Fmi3Slave):
+    """The FMI 3.0 CantileverSpring of :mod:`drainage_model.cosim.fmi3_slaves`."""

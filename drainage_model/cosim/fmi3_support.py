@@ -38,7 +38,12 @@ from pythonfmu3.unit import Unit
 from pythonfmu3.variables import Dimension
 
 from .fmu_parameters import UNIT_DEFINITIONS, GuardedValuesMixin
-from .fmu_process import _donate_references, _print_error, forget_slave_script
+from .fmu_process import (
+    _donate_references,
+    _print_error,
+    drop_repeated_resources_path,
+    forget_slave_script,
+)
 from .fmu_state import SlaveStateMixin
 
 __all__ = ["FmuFatalError3", "GuardedSlave3"]
@@ -85,7 +90,8 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
 
     def __init__(self, **kwargs: Any):
         super().__init__(**kwargs)
-        forget_slave_script(type(self), self.resources)
+        forget_slave_script(self.resources)
+        drop_repeated_resources_path(self.resources)
         for attr in ("author", "description", "license"):  # pythonfmu3 resets them
             value = getattr(type(self), attr, None)
             if isinstance(value, str):
@@ -93,10 +99,13 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
         self._reset_slave_values()
         self._units: set[str] = {"s"}
         # FMI 3.0 wants exactly one independent variable
+        me = self._weak()  # pythonfmu3's default setter would hold the instance itself
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous, unit="s",
                                        description="simulation time",
-                                       getter=lambda: self.time), nested=False)
+                                       getter=lambda: me.time,
+                                       setter=lambda value: setattr(me, "time", value)),
+                               nested=False)
 
     # -- interface declaration (same signatures as the FMI 2.0 SlaveInterfaceMixin) ----------
 
@@ -109,10 +118,11 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
         self._kinds[name] = kind
         causality = (Fmi3Causality.structuralParameter if structural
                      else Fmi3Causality.parameter)
+        me = self._weak()
         self._register(name, kind, description, unit, min, max, causality=causality,
                        variability=Fmi3Variability.fixed, initial=Fmi3Initial.exact,
-                       getter=lambda: self._params[name],
-                       setter=lambda value: self._set_parameter(name, value))
+                       getter=lambda: me._params[name],
+                       setter=lambda value: me._set_parameter(name, value))
 
     def add_input(self, name: str, kind: str, start: Any, description: str, *,
                   unit: str | None = None) -> None:
@@ -121,23 +131,26 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
         self._kinds[name] = kind
         variability = (Fmi3Variability.continuous if kind == "Real"
                        else Fmi3Variability.discrete)
+        me = self._weak()
         self._register(name, kind, description, unit, None, None,
                        causality=Fmi3Causality.input, variability=variability,
-                       getter=lambda: self._inputs[name],
-                       setter=lambda value: self._set_input(name, value))
+                       getter=lambda: me._inputs[name],
+                       setter=lambda value: me._set_input(name, value))
 
     def add_output(self, name: str, kind: str, getter: Callable[[], Any], description: str, *,
                    unit: str | None = None, depends_on: Iterable[str] = ()) -> None:
         """An output computed by ``getter`` (Float64 outputs read NaN once failed);
         ``depends_on``: the inputs it depends on directly (none: no direct feedthrough)."""
+        getter = self._weak_getter(getter)
         self._kinds[name] = kind
         self._outputs.append(name)
         self._dependencies[name] = tuple(depends_on)
         variability = (Fmi3Variability.continuous if kind == "Real"
                        else Fmi3Variability.discrete)
+        me = self._weak()
         if kind == "Real":
             def read() -> Any:
-                return math.nan if self.failure is not None else getter()
+                return math.nan if me.failure is not None else getter()
         else:
             read = getter
         self._register(name, kind, description, unit, None, None,
@@ -149,14 +162,17 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
                          unit: str) -> None:
         """A Float64 array output whose length is the structural parameter ``size_parameter``
         (NaN everywhere once failed)."""
+        getter = self._weak_getter(getter)
         size_vr = next(v.value_reference for v in self.vars.values()
                        if v.name == size_parameter)
         self._kinds[name] = "Real"
         self._outputs.append(name)
 
+        me = self._weak()
+
         def read() -> list[float]:
-            if self.failure is not None:
-                return [math.nan] * int(self._params[size_parameter])
+            if me.failure is not None:
+                return [math.nan] * int(me._params[size_parameter])
             return [float(v) for v in getter()]
 
         self._units.add(unit)

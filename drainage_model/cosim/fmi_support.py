@@ -93,6 +93,7 @@ from .fmu_process import (  # noqa: F401 (re-exported)
     _print_error,
     _release_pythonfmu_state,
     _resources_path,
+    drop_repeated_resources_path,
     forget_slave_script,
     guard_pythonfmu_exit,
 )
@@ -150,7 +151,8 @@ class GuardedSlave(SlaveStateMixin, SlaveInterfaceMixin, Fmi2Slave):
         super().__init__(**kwargs)
         # every process that instantiates a pythonfmu 0.7.0 FMU may otherwise abort at exit
         guard_pythonfmu_exit(self.resources, type(self).__name__)
-        forget_slave_script(type(self), self.resources)
+        forget_slave_script(self.resources)
+        drop_repeated_resources_path(self.resources)
         self._reset_slave_values()
 
     # -- error handling -----------------------------------------------------------------------

@@ -100,11 +100,12 @@ class SlaveInterfaceMixin(GuardedValuesMixin):
         """A ``fixed`` parameter: settable until ``fmi2ExitInitializationMode``."""
         self._params[name] = _TYPE_NAMES[kind](start)
         self._kinds[name] = kind
+        me = self._weak()
         self._register(name, kind, description, unit, min, max,
                        causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                        initial=Fmi2Initial.exact,
-                       getter=lambda: self._params[name],
-                       setter=lambda value: self._set_parameter(name, value))
+                       getter=lambda: me._params[name],
+                       setter=lambda value: me._set_parameter(name, value))
 
     def add_input(self, name: str, kind: str, start: Any, description: str, *,
                   unit: str | None = None) -> None:
@@ -112,17 +113,19 @@ class SlaveInterfaceMixin(GuardedValuesMixin):
         self._inputs[name] = _TYPE_NAMES[kind](start)
         self._kinds[name] = kind
         variability = Fmi2Variability.continuous if kind == "Real" else Fmi2Variability.discrete
+        me = self._weak()
         self._register(name, kind, description, unit, None, None,
                        causality=Fmi2Causality.input, variability=variability,
                        initial=None,
-                       getter=lambda: self._inputs[name],
-                       setter=lambda value: self._set_input(name, value))
+                       getter=lambda: me._inputs[name],
+                       setter=lambda value: me._set_input(name, value))
 
     def add_output(self, name: str, kind: str, getter: Callable[[], Any], description: str, *,
                    unit: str | None = None, depends_on: Iterable[str] = ()) -> None:
         """An output computed by ``getter``; ``depends_on`` lists the inputs it depends on
         directly (within the same communication point), written as ``dependencies``."""
         depends_on = tuple(depends_on)
+        getter = self._weak_getter(getter)
         for dep in depends_on:
             if dep not in self._inputs:
                 raise KeyError(f"output {name!r} depends on {dep!r}, which is not an input")
@@ -135,8 +138,10 @@ class SlaveInterfaceMixin(GuardedValuesMixin):
             raise PermissionError(f"{name!r} is an output and cannot be set")
 
         if kind == "Real":
+            me = self._weak()
+
             def read() -> Any:
-                return math.nan if self.failure is not None else getter()
+                return math.nan if me.failure is not None else getter()
         else:
             read = getter
         self._register(name, kind, description, unit, None, None,

@@ -80,18 +80,19 @@ class DrainageCore:
             self.add_output(name, kind, self._reader(name), text, unit=unit)
 
     def _reader(self, name):
+        me = self._weak()  # the variable keeps the reader: no cycle through the instance
         if name == "contact":
-            return lambda: self._contact
+            return lambda: me._contact
         nan = float("nan")
 
         def read():
-            if self._out is not None:
-                return getattr(self._out, name)
-            if not self.initialized:
+            if me._out is not None:
+                return getattr(me._out, name)
+            if not me.initialized:
                 # Initialization Mode: the model starts at rest (p = 0, w = 0, D = h0), so the
                 # start-time outputs follow from the parameters alone; masters such as
                 # libcosim read and forward them before the first step.
-                return _rest_outputs(self.param("apparatus.initial_gap"))[name]
+                return _rest_outputs(me.param("apparatus.initial_gap"))[name]
             return nan
 
         return read

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import traceback
+import weakref
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -240,6 +241,21 @@ class GuardedValuesMixin:
 
     def param(self, name: str) -> Any:
         return self._params[name]
+
+    def _weak(self) -> Any:
+        """A weak proxy of this instance, for the getters and setters its variables keep:
+        closures over ``self`` would put the instance in reference cycles, which only the
+        cyclic garbage collector frees, so an instance (its solver, its N x N matrices) would
+        outlive ``fmi2FreeInstance``, where pythonfmu drops its one reference."""
+        return weakref.proxy(self)
+
+    def _weak_getter(self, getter: Callable[[], Any]) -> Callable[[], Any]:
+        """``getter``, or, if it is a bound method of this instance, a call of it through a
+        weak reference (same reason as :meth:`_weak`)."""
+        if getattr(getter, "__self__", None) is not self:
+            return getter
+        method = weakref.WeakMethod(getter)
+        return lambda: method()()
 
     def _guard(self, what: str, func: Callable[[], Any]) -> bool:
         """Run an FMI callback's body; an exception becomes the adapter's ``fail`` (logged with

@@ -15,7 +15,8 @@ import urllib.parse
 from collections.abc import Callable, Iterable
 from typing import Any
 
-__all__ = ["forget_slave_script", "guard_pythonfmu_exit"]
+__all__ = ["balance_script_globals", "drop_repeated_resources_path", "forget_slave_script",
+           "guard_pythonfmu_exit"]
 
 
 #: Fallback of :func:`_donate_references` when the C API is not reachable through ctypes:
@@ -144,27 +145,88 @@ def guard_pythonfmu_exit(resources: str | None, model_identifier: str) -> bool:
         return False
 
 
-def forget_slave_script(cls: type, resources: str | None) -> bool:
-    """Drop the FMU's slave script module (``cls``'s module) from ``sys.modules`` once the
-    instance exists, so that the next instantiation of this model imports the script anew.
+def _slave_module_name(resources: str) -> str | None:
+    """The slave script's module name, from the ``slavemodule.txt`` that pythonfmu and
+    pythonfmu3 write into ``resources/`` (None when there is none)."""
+    try:
+        path = os.path.join(_resources_path(str(resources)), "slavemodule.txt")
+        with open(path, encoding="utf-8") as fh:
+            name = fh.readline().strip()
+        return name or None
+    except OSError:
+        return None
 
-    pythonfmu imports the script by module name (``PyImport_ImportModule``) from the FMU's
-    ``resources/``, and fmpy deletes an FMU's extracted folder after ``simulate_fmu``. A cached
-    script would keep a ``drainage_model`` copy whose folder is gone (or one that another FMU
-    replaced), so a later instance fails on its first lazy import ("No module named
-    drainage_model.scenario.toml_io"). Imported anew, the script drops such stale packages
-    itself (the block at its top) and imports the copy of its own folder. Only a script that
-    lives in ``resources`` is dropped (never a module the host imported); returns whether it
-    was. Never raises.
+
+def forget_slave_script(resources: str | None) -> bool:
+    """Drop the FMU's slave script module from ``sys.modules`` once the instance exists, so
+    that the next instantiation of this model imports the script anew.
+
+    pythonfmu imports the script by module name (``PyImport_ImportModule``, the name in
+    ``resources/slavemodule.txt``) from the FMU's ``resources/``, and fmpy deletes an FMU's
+    extracted folder after ``simulate_fmu``. A cached script would keep a ``drainage_model``
+    copy whose folder is gone (or one that another FMU replaced), so a later instance fails on
+    its first lazy import ("No module named drainage_model.scenario.toml_io"). Imported anew,
+    the script drops such stale packages itself (the block at its top) and imports the copy of
+    its own folder. Only a script that lives in ``resources`` is dropped (never a module the
+    host imported); returns whether it was. Never raises.
     """
     try:
-        module = sys.modules.get(cls.__module__)
-        if module is None or not resources or "." in cls.__module__:
+        name = _slave_module_name(resources) if resources else None
+        module = sys.modules.get(name) if name else None
+        if module is None or "." in name:
             return False
         folder = os.path.dirname(os.path.realpath(getattr(module, "__file__", "") or ""))
         if folder != os.path.realpath(_resources_path(str(resources))):
             return False
-        del sys.modules[cls.__module__]
+        del sys.modules[name]
         return True
     except Exception:
         return False
+
+
+def drop_repeated_resources_path(resources: str | None) -> int:
+    """Remove the repeats of the FMU's ``resources`` folder from ``sys.path``; returns how
+    many were removed. Never raises.
+
+    pythonfmu 0.7.0 and pythonfmu3 insert the folder at ``sys.path[0]`` at every
+    instantiation and never remove it (``PySlaveInstance`` constructor: ``PyList_Insert``),
+    so 1000 instantiations leave 1000 copies, each searched by every later import that misses
+    the earlier entries. The first entry (the one just inserted, where imports look first) is
+    kept; the native code's own reference to its string stays (about 100 bytes per
+    instantiation, see ``docs/reliability.md``).
+    """
+    try:
+        if not resources or not sys.path:
+            return 0
+        first = sys.path[0]
+        if os.path.realpath(first) != os.path.realpath(_resources_path(str(resources))):
+            return 0
+        repeats = [i for i, entry in enumerate(sys.path) if i and entry == first]
+        for i in reversed(repeats):
+            del sys.path[i]
+        return len(repeats)
+    except Exception:
+        return 0
+
+
+def balance_script_globals(namespace: dict[str, Any], local_namespace: dict[str, Any]) -> bool:
+    """Called at the end of an FMI 2.0 slave script with ``globals()`` and ``locals()``: give
+    the script module's dictionary back the reference pythonfmu 0.7.0 takes from it.
+
+    pythonfmu 0.7.0's ``findClass`` (``PySlaveInstance.cpp``) imports the script module, then
+    executes the script's text a second time with the module's dictionary as globals and a
+    fresh dictionary as locals (to find the slave class among the classes it defines), and
+    ends with ``Py_DECREF(pGlobals)`` on the dictionary it got from ``PyModule_GetDict``, a
+    borrowed reference. Each instantiation so drops one reference the module owns. A script
+    that defines functions or classes hides this (they hold references to the dictionary,
+    and ``findClass`` never frees what the second execution defined: it leaks the list of
+    each class's ``__mro__``); a script that only imports its class, as ours do so that
+    nothing is defined per instantiation, would have its module dictionary freed under the
+    live module (a crash). Only the second execution (``locals()`` is not ``globals()``)
+    gives one reference (:func:`_donate_references`); the import itself and pythonfmu's
+    builder execute the script with one namespace and give none. Returns whether it gave one.
+    """
+    if local_namespace is namespace:
+        return False
+    _donate_references((namespace,))
+    return True

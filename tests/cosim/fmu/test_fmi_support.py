@@ -242,3 +242,65 @@ def test_drive_motor_in_process():
     assert m.get_real([v]) == [62e-9]
     assert m._set_fmu_state(type(m)._fmu_state_from_bytes(blob))
     assert m.time == 11.0 and m.get_real([v]) == [pytest.approx(62e-9 / 4)]
+
+
+# ------------------------------------------------------ what an instantiation leaves behind
+def test_repeated_resources_entries_leave_sys_path(monkeypatch, tmp_path):
+    from drainage_model.cosim.fmu_process import drop_repeated_resources_path
+
+    res = str(tmp_path / "resources")
+    monkeypatch.setattr(sys, "path", [res, "/a", res, "/b", res])
+    assert drop_repeated_resources_path(tmp_path.joinpath("resources").as_uri()) == 2
+    assert sys.path == [res, "/a", "/b"]
+    monkeypatch.setattr(sys, "path", ["/a", res, res])  # not the entry just inserted
+    assert drop_repeated_resources_path(res) == 0
+    assert sys.path == ["/a", res, res]
+    assert drop_repeated_resources_path(None) == 0
+
+
+def test_slave_script_is_forgotten_by_the_name_pythonfmu_imported(monkeypatch, tmp_path):
+    from drainage_model.cosim.fmu_process import forget_slave_script
+
+    res = tmp_path / "resources"
+    res.mkdir()
+    (res / "slavemodule.txt").write_text("_h24_script")
+    (res / "_h24_script.py").write_text("X = 1\n")
+    monkeypatch.syspath_prepend(str(res))
+    monkeypatch.setattr(sys, "dont_write_bytecode", True)
+    import _h24_script  # noqa: F401
+
+    assert forget_slave_script(str(tmp_path / "other")) is False  # no slavemodule.txt there
+    assert "_h24_script" in sys.modules
+    assert forget_slave_script(res.as_uri()) is True
+    assert "_h24_script" not in sys.modules
+    assert forget_slave_script(str(res)) is False  # nothing left to drop
+
+
+def test_script_globals_get_a_reference_only_in_pythonfmus_second_execution():
+    from drainage_model.cosim import fmu_process
+
+    namespace: dict = {}
+    before = sys.getrefcount(namespace)
+    assert fmu_process.balance_script_globals(namespace, namespace) is False  # an import
+    assert sys.getrefcount(namespace) == before
+    assert fmu_process.balance_script_globals(namespace, {}) is True  # findClass's exec
+    assert sys.getrefcount(namespace) == before + 1
+
+
+@pytest.mark.parametrize("name", ["SoftContactDrainage", "DriveMotor", "CantileverSpring",
+                                  "SphereInertia"])
+def test_a_released_instance_is_freed_without_the_garbage_collector(name):
+    """pythonfmu's fmi2FreeInstance only drops its reference: the instance (and its solver)
+    must not be kept by reference cycles through its variables' getters and setters."""
+    import gc
+    import weakref
+
+    slave = _load_slave(name)
+    slave.get_real(list(slave.vars))  # every getter once
+    gone = weakref.ref(slave)
+    gc.disable()
+    try:
+        del slave
+        assert gone() is None
+    finally:
+        gc.enable()

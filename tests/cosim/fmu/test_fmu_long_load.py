@@ -3,10 +3,11 @@
 (it leaves through ``os._exit``) with its own ``TMPDIR``.
 
 What must hold at any length: no file descriptor and no temporary file or directory left
-behind, resident memory flat (within 10 %) over a long run of one instance after warm-up.
-Repeated instantiate/free cycles grow the resident memory by tens of kB per cycle: the
-FMU script's module is executed again by each ``fmi2Instantiate`` (pythonfmu) and the new
-class objects are kept; that test is an expected failure until the leak is gone.
+behind, resident memory flat (within 10 %) over a long run of one instance after warm-up, and
+over repeated instantiate/free cycles of the FMI 2.0 and the FMI 3.0 FMU. The cycles used to
+grow by 17-24 kB each (pythonfmu 0.7.0 executes the slave script again at every
+``fmi2Instantiate`` and keeps every class that execution defines); ``docs/reliability.md``
+gives the analysis and what pythonfmu still keeps (about 2 kB a cycle).
 """
 
 from __future__ import annotations
@@ -46,11 +47,33 @@ def test_a_long_run_and_repeated_instances_leave_nothing_behind(fmus, tmp_path):
     assert 0 < run["final_central_gap"] < 1.974e-6  # the film drained: the steps did work
 
 
-@pytest.mark.xfail(strict=True, reason="each fmi2Instantiate executes the FMU's module "
-                   "again (pythonfmu) and keeps ~20-80 kB per cycle")
-def test_instantiate_and_free_keep_memory_flat(fmus, tmp_path):
-    data = probe(fmus["SoftContactDrainage"], tmp_path, "--steps", "0", "--cycles", "40",
-                 "--samples", "5")
-    per_cycle = data["cycles"]["growth_per_unit_bytes"]
-    # flat within 10 % over 1000 cycles of a ~60 MB process: <= 6 kB a cycle
-    assert per_cycle <= 6e3, f"{per_cycle / 1e3:.1f} kB per cycle"
+@pytest.fixture(scope="module")
+def drainage_fmu3(tmp_path_factory) -> Path:
+    """The FMI 3.0 SoftContactDrainage FMU (pythonfmu3)."""
+    pytest.importorskip("pythonfmu3")
+    from drainage_model.cosim.fmu_build import build_fmus
+
+    return build_fmus(tmp_path_factory.mktemp("fmu3"), ["SoftContactDrainage"],
+                      fmi_version=3)[0]
+
+
+#: cycles of the test (the first 10 % are the warm-up) and memory samples along them
+CYCLES, SAMPLES = 200, 20
+#: the target: resident memory within 10 % after the warm-up over 1000 cycles
+TARGET_CYCLES, FLAT = 1000, 0.10
+
+
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_instantiate_and_free_keep_memory_flat(fmus, drainage_fmu3, tmp_path, fmi_version):
+    fmu = fmus["SoftContactDrainage"] if fmi_version == 2 else drainage_fmu3
+    data = probe(fmu, tmp_path, "--steps", "0", "--cycles", str(CYCLES),
+                 "--samples", str(SAMPLES))
+    cycles = data["cycles"]
+    assert cycles["fds_after"] == cycles["fds_before"]
+    # the least-squares growth per cycle after the warm-up, extrapolated over the 900 cycles
+    # after a 1000-cycle warm-up, must stay within 10 % of the memory after the warm-up
+    # (~55 MB: ~6 kB a cycle; measured 4 kB with FMI 2.0, 2 kB with FMI 3.0, 17-24 kB
+    # before pythonfmu's per-instantiation classes were gone)
+    budget = FLAT * cycles["rss_after_warm_up_mb"] * 2**20 / (0.9 * TARGET_CYCLES)
+    assert cycles["slope_bytes"] <= budget, (
+        f"{cycles['slope_bytes'] / 1e3:.1f} kB per cycle > {budget / 1e3:.1f} kB", cycles)
