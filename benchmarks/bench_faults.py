@@ -519,19 +519,19 @@ machine (pythonfmu 0.7.0, pythonfmu3 0.3.32, fmpy 0.3, Python 3.11):
 What each instantiation kept (tracemalloc snapshots 100 cycles apart, `gc.get_objects()`
 counted by type, `sys.path`, weak references to the instance):
 
-1. **Two class objects and a module namespace (FMI 2.0).** pythonfmu 0.7.0's `findClass`
-   (`PySlaveInstance.cpp`) imports the slave script, then compiles and executes the script's
-   text a second time (module dictionary as globals, a new dictionary as locals) and, for each
-   class that execution defines, takes `PySequence_List(cls.__mro__)` and never releases it:
-   every class the second execution defines stays alive, and with it its methods' globals,
-   the whole script module. A script that defines its slave class therefore keeps one class
-   per instantiation (two with the script re-imported at each instantiation, which the FMUs
-   need: a cached script would keep a `drainage_model` copy whose folder fmpy deleted).
-   Measured: 2 `ABCMeta` objects, 1 `ModuleSpec` and 1 `SourceFileLoader` per cycle, 16 kB a
-   cycle by tracemalloc, 5 kB of it in `fmi2Instantiate` itself. Fixed: the slave scripts in
-   `fmu_src/` define nothing; they import their class from
-   `drainage_model.cosim.fmi2_slaves` (defined once per process), so the second execution
-   defines no new class.
+1. **Two class objects and a module namespace (FMI 2.0).** pythonfmu's `findClass`
+   (`PySlaveInstance.cpp`, the same in 0.6.5 to 0.7.0) imports the slave script, then
+   compiles and executes the script's text a second time (module dictionary as globals, a
+   new dictionary as locals) and, for each class that execution defines, takes
+   `PySequence_List(cls.__mro__)` and never releases it: every class the second execution
+   defines stays alive, and with it its methods' globals, the whole script module. A script
+   that defines its slave class therefore keeps one class per instantiation (two with the
+   script re-imported at each instantiation, which the FMUs need: a cached script would keep
+   a `drainage_model` copy whose folder fmpy deleted). Measured: 2 `ABCMeta` objects, 1
+   `ModuleSpec` and 1 `SourceFileLoader` per cycle, 16 kB a cycle by tracemalloc, 5 kB of it
+   in `fmi2Instantiate` itself. Fixed: the slave scripts in `fmu_src/` define nothing; they
+   import their class from `drainage_model.cosim.fmi2_slaves` (defined once per process), so
+   the second execution defines no new class.
 2. **A reference taken from the script module's dictionary (FMI 2.0).** The same function
    ends with `Py_DECREF(pGlobals)` on the dictionary of `PyModule_GetDict`, a borrowed
    reference: one reference too few per instantiation. A script that defines functions hides

@@ -211,20 +211,21 @@ def drop_repeated_resources_path(resources: str | None) -> int:
 
 def balance_script_globals(namespace: dict[str, Any], local_namespace: dict[str, Any]) -> bool:
     """Called at the end of an FMI 2.0 slave script with ``globals()`` and ``locals()``: give
-    the script module's dictionary back the reference pythonfmu 0.7.0 takes from it.
+    the script module's dictionary back the reference pythonfmu takes from it.
 
-    pythonfmu 0.7.0's ``findClass`` (``PySlaveInstance.cpp``) imports the script module, then
-    executes the script's text a second time with the module's dictionary as globals and a
-    fresh dictionary as locals (to find the slave class among the classes it defines), and
-    ends with ``Py_DECREF(pGlobals)`` on the dictionary it got from ``PyModule_GetDict``, a
-    borrowed reference. Each instantiation so drops one reference the module owns. A script
-    that defines functions or classes hides this (they hold references to the dictionary,
-    and ``findClass`` never frees what the second execution defined: it leaks the list of
-    each class's ``__mro__``); a script that only imports its class, as ours do so that
-    nothing is defined per instantiation, would have its module dictionary freed under the
-    live module (a crash). Only the second execution (``locals()`` is not ``globals()``)
-    gives one reference (:func:`_donate_references`); the import itself and pythonfmu's
-    builder execute the script with one namespace and give none. Returns whether it gave one.
+    pythonfmu's ``findClass`` (``PySlaveInstance.cpp``, 0.6.5 to 0.7.0) imports the script
+    module, then executes the script's text a second time with the module's dictionary as
+    globals and a fresh dictionary as locals (to find the slave class among the classes it
+    defines), and ends with ``Py_DECREF(pGlobals)`` on the dictionary it got from
+    ``PyModule_GetDict``, a borrowed reference. Each instantiation so drops one reference
+    the module owns. A script that defines functions or classes hides this (they hold
+    references to the dictionary, and ``findClass`` never frees what the second execution
+    defined: it leaks the list of each class's ``__mro__``); a script that only imports its
+    class, as ours do so that nothing is defined per instantiation, would have its module
+    dictionary freed under the live module (a crash). Only the second execution
+    (``locals()`` is not ``globals()``) gives one reference (:func:`_donate_references`);
+    the import itself and pythonfmu's builder execute the script with one namespace and give
+    none. Returns whether it gave one.
     """
     if local_namespace is namespace:
         return False
