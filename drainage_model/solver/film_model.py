@@ -48,6 +48,26 @@ from .viscoelastic_layer import ViscoelasticChain, ViscoelasticLayer
 VDW_CONTACT_GAP = 1.65e-10
 
 
+#: Elements of the block of rows through which the Jacobian's row products are added
+#: (256 KiB: cache-sized, and no N x N temporary at any N).
+_BLOCK_ELEMENTS = 32768
+
+
+def _add_row_products(J: np.ndarray, s: np.ndarray, B: np.ndarray, block: np.ndarray,
+                      subtract: bool) -> None:
+    """``J +=`` (or ``-=``) ``s[:, None] * B`` block of rows by block of rows through
+    ``block`` (the same rounding as the whole-array expression)."""
+    rows = block.shape[0]
+    for i in range(0, J.shape[0], rows):
+        j = min(i + rows, J.shape[0])
+        tmp = block[:j - i]
+        np.multiply(s[i:j, None], B[i:j], out=tmp)
+        if subtract:
+            J[i:j] -= tmp
+        else:
+            J[i:j] += tmp
+
+
 class ErrorScales(NamedTuple):
     """Tolerances of one error test: per-node gap scale (m), pressure scale (Pa), a free
     sphere's velocity scale (m/s) and ``Pi'(h)`` of the step attempt (None without surface
@@ -110,6 +130,10 @@ class DrainageModel:
             drag = 6.0 * math.pi * fl.viscosity * g.sphere_radius**2 / (self.h0 + self.hs)
             speed = max(abs(self.initial_velocity), abs(self.applied_force) / drag, speed)
         self.speed_scale = speed
+        # the dense Newton work arrays (n_y x n_y), made on first use: the Jacobian and the
+        # iteration matrix that its LU factorisation overwrites
+        self._jacobian_work: np.ndarray | None = None
+        self._iteration_work: np.ndarray | None = None
 
     def _build_mechanics(self, ap) -> None:
         """The spring, the free sphere and the constant mass matrix ``C`` (module doc)."""
@@ -248,30 +272,38 @@ class DrainageModel:
             qm[1:] += lower * dpi[:-1]
         return (lower, diag, upper), (qm, qd, qp)
 
-    def jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
-        """``df/dy`` (dense, n_y x n_y) of the elastic model at the state ``p``."""
+    def jacobian(self, t: float, p: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``df/dy`` (dense, n_y x n_y) of the elastic model at the state ``p`` (written into
+        ``out`` if given)."""
         (lower, diag, upper), (qm, qd, qp) = self.film_jacobian_parts(t, p)
-        J = self._assemble_jacobian(lower, diag, upper, qm, qd, qp, self.C_full)
+        J = self._assemble_jacobian(lower, diag, upper, qm, qd, qp, self.C_full, out)
         self.counters["njev"] += 1
         return J
 
-    def _assemble_jacobian(self, lower, diag, upper, qm, qd, qp, Cf) -> np.ndarray:
+    def _assemble_jacobian(self, lower, diag, upper, qm, qd, qp, Cf,
+                           out: np.ndarray | None = None) -> np.ndarray:
         """``A^-1 (L + (dL/dh p) Cf)`` from the tridiagonal parts for the gap map ``Cf``
-        (``dh/dy``, ``(n + 1, n_y)``), plus a free sphere's two rows of motion."""
-        n = self.n
-        J = qd[:, None] * Cf[:n] + qp[:, None] * Cf[1:n + 1]
-        J[1:] -= qm[1:, None] * Cf[:n - 1]
+        (``dh/dy``, ``(n + 1, n_y)``), plus a free sphere's two rows of motion; in place in
+        ``out`` (or a new array), the row products through a small block of rows, so no
+        N x N temporary is made."""
+        n, ny = self.n, Cf.shape[1]
+        J = np.empty((self.n_y, ny)) if out is None else out
+        Jn = J[:n]
+        np.multiply(qd[:, None], Cf[:n], out=Jn)
+        block = np.empty((max(1, min(n, _BLOCK_ELEMENTS // ny)), ny))
+        _add_row_products(Jn, qp, Cf[1:n + 1], block, subtract=False)
+        _add_row_products(Jn[1:], qm[1:], Cf[:n - 1], block, subtract=True)
         idx = np.arange(n)
-        J[idx, idx] += diag
-        J[idx[:-1], idx[:-1] + 1] += upper
-        J[idx[:-1] + 1, idx[:-1]] += lower
-        J /= self.A[:, None]
+        Jn[idx, idx] += diag
+        Jn[idx[:-1], idx[:-1] + 1] += upper
+        Jn[idx[:-1] + 1, idx[:-1]] += lower
+        Jn /= self.A[:, None]
         if self.free:
-            extra = np.zeros((2, self.n_y))
+            extra = J[n:]
+            extra[:] = 0.0
             extra[0, n + 1] = 1.0          # dY/dt = U
             extra[1, :n] = -self.W         # m dU/dt = k (X_m - Y) + F_applied - W^T sigma
             extra[1, n] = -self.k
-            J = np.vstack((J, extra))
         return J
 
     def jacobian_parts(self, t: float, p: np.ndarray) -> np.ndarray:
@@ -291,16 +323,29 @@ class DrainageModel:
 
     def newton_jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
         """What the integrator keeps as its Jacobian: the dense ``J`` (elastic) or its
-        tridiagonal parts (viscoelastic)."""
-        return self.jacobian(t, p) if self.layer is None else self.jacobian_parts(t, p)
+        tridiagonal parts (viscoelastic). The dense one is the model's work array, overwritten
+        by the next call (the integrator keeps one Jacobian at a time)."""
+        if self.layer is not None:
+            return self.jacobian_parts(t, p)
+        if self._jacobian_work is None:
+            self._jacobian_work = np.empty((self.n_y, self.n_y))
+        return self.jacobian(t, p, out=self._jacobian_work)
 
     def iteration_matrix(self, c: float, J: np.ndarray) -> np.ndarray:
         """Newton's matrix ``M - c J`` of the corrector ``M (d + psi) = c f(y)``; for a
         viscoelastic layer ``M_eff - c J_eff`` with the linear, diagonal q equations
         eliminated exactly, assembled from the tridiagonal parts ``J`` for the gap map
-        ``G_eff`` of this ``c``."""
+        ``G_eff`` of this ``c``. The elastic one is the model's work array, overwritten by the
+        next call (and by the LU factorisation made of it)."""
         if self.layer is None:
-            return self.C - c * J
+            # C - c J, written as (-c) J + C (the same numbers) straight into a Fortran-
+            # ordered work array, which LAPACK's getrf then factorises in place (no copy)
+            if self._iteration_work is None:
+                self._iteration_work = np.empty(J.shape, order="F")
+            M = self._iteration_work
+            np.multiply(J, -c, out=M)
+            M += self.C
+            return M
         n = self.n
         Cf = self.layer.gap_matrix(c)
         lower, diag, upper, qm, qd, qp = J

@@ -160,8 +160,8 @@ class _DryHertzModel(DrainageModel):
         d = max(float(y[self.n]) - self.h0, 0.0)
         return -4.0 / 3.0 * self.E_STAR * math.sqrt(self.scenario.geometry.sphere_radius) * d**1.5
 
-    def jacobian(self, t, p):
-        J = super().jacobian(t, p)
+    def jacobian(self, t, p, out=None):
+        J = super().jacobian(t, p, out)
         n = self.n
         d = max(float(p[n]) - self.h0, 0.0)
         J[n + 1, :n] = 0.0
