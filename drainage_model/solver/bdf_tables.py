@@ -29,11 +29,13 @@ def _compute_r(order: int, factor: float) -> np.ndarray:
     return np.cumprod(m, axis=0)
 
 
+#: ``_compute_r(order, 1)`` per order (a constant of the family)
+_U = tuple(_compute_r(order, 1.0) for order in range(MAX_ORDER + 1))
+
+
 def change_differences(d: np.ndarray, order: int, factor: float) -> None:
     """Rescale the difference array ``d`` in place for a step size multiplied by ``factor``."""
-    r = _compute_r(order, factor)
-    u = _compute_r(order, 1.0)
-    ru = r.dot(u)
+    ru = _compute_r(order, factor).dot(_U[order])
     d[: order + 1] = ru.T.dot(d[: order + 1])
 
 

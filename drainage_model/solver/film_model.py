@@ -134,6 +134,7 @@ class DrainageModel:
         # iteration matrix that its LU factorisation overwrites
         self._jacobian_work: np.ndarray | None = None
         self._iteration_work: np.ndarray | None = None
+        self._norm_work: np.ndarray | None = None  # |C e| / scale of the error norm
 
     def _build_mechanics(self, ap) -> None:
         """The spring, the free sphere and the constant mass matrix ``C`` (module doc)."""
@@ -451,9 +452,15 @@ class DrainageModel:
             return self._layer_error_norm(e, scales, Ce)
         if Ce is None:
             Ce = self.C_full @ e
-        # ndarray methods, not np.max/np.abs wrappers: this runs ~10 times per step
+        # ndarray methods, not np.max/np.abs wrappers, and a work array for |C e|/scale: this
+        # runs ~10 times per step (max |e| = max(max e, -min e), with no |e| array)
         if self.surface is None and not self.free:
-            return max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e).max()) / p_scale)
+            w = self._norm_work
+            if w is None or w.shape != Ce.shape:
+                w = self._norm_work = np.empty_like(Ce)
+            np.abs(Ce, out=w)
+            np.divide(w, h_scale, out=w)
+            return max(float(w.max()), float(max(e.max(), -e.min())) / p_scale)
         n = self.n
         # the pressure part is the film pressure's error, e_p = e_sigma - Pi'(h) e_h: the
         # stress sigma = p + Pi is dominated by Pi where the film barely flows, and a

@@ -169,10 +169,12 @@ class NDFIntegrator:
         dy_norm_old = None
         converged = False
         k = 0
-        for k in range(NEWTON_MAXITER):
-            # A trial point may leave the model (h + hs <= 0: NaN mobility) or meet a singular
-            # iteration matrix near a closed film: both are a failed iteration, never an error.
-            with np.errstate(all="ignore"):
+        # A trial point may leave the model (h + hs <= 0: NaN mobility) or meet a singular
+        # iteration matrix near a closed film: both are a failed iteration, never an error
+        # (one errstate for the whole loop: entering one costs as much as an iteration's
+        # ufuncs at a few hundred nodes).
+        with np.errstate(all="ignore"):
+            for k in range(NEWTON_MAXITER):
                 f = model.newton_rhs(t_new, y, h)
                 if not np.isfinite(f).all():
                     break
@@ -182,23 +184,23 @@ class NDFIntegrator:
                 if c != self.c_LU:
                     dy *= 2.0 / (1.0 + self.c_LU / c)
                 dy_full, Cdy_full = corr.expand(dy)
-            if not corr.finite(dy, Cdy_full):
-                break
-            dy_norm = model.error_norm(dy_full, scales, Cdy_full)
-            rate = None if dy_norm_old is None else dy_norm / dy_norm_old
-            if rate is not None and (rate >= 1 or
-                                     rate**(NEWTON_MAXITER - k) / (1 - rate) * dy_norm
-                                     > self.newton_tol):
-                break
-            y += dy_full
-            d += dy_full
-            Cd += Cdy_full
-            h += Cdy_full
-            if dy_norm == 0 or (rate is not None and rate / (1 - rate) * dy_norm
-                                < self.newton_tol):
-                converged = True
-                break
-            dy_norm_old = dy_norm
+                if not corr.finite(dy, Cdy_full):
+                    break
+                dy_norm = model.error_norm(dy_full, scales, Cdy_full)
+                rate = None if dy_norm_old is None else dy_norm / dy_norm_old
+                if rate is not None and (rate >= 1 or
+                                         rate**(NEWTON_MAXITER - k) / (1 - rate) * dy_norm
+                                         > self.newton_tol):
+                    break
+                y += dy_full
+                d += dy_full
+                Cd += Cdy_full
+                h += Cdy_full
+                if dy_norm == 0 or (rate is not None and rate / (1 - rate) * dy_norm
+                                    < self.newton_tol):
+                    converged = True
+                    break
+                dy_norm_old = dy_norm
         self.stats["newton_iterations"] += k + 1
         # a converged point with a closed film (h + hs <= 0) is not accepted
         if converged and h.min() + model.hs <= 0:

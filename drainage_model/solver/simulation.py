@@ -153,6 +153,7 @@ def simulate(scenario, *, progress: Callable[[float, float], None] | None = None
             res.extra["gap_r"] = sol.grid.r.copy()
         return res
     fine_grid, fine_rtol = sol.grid, sol.rtol
+    del sol  # its dense matrices (gap map, Jacobian, LU) are not needed by the companion
     comp = _run(scenario, plan.companion, plan.companion_rtol, opts, max_step=plan.max_step,
                 sample_times=res.extra["gap_times"])
     est = _estimate(scenario, res, comp, fine_grid, plan, fine_rtol)
