@@ -48,24 +48,9 @@ from .viscoelastic_layer import ViscoelasticChain, ViscoelasticLayer
 VDW_CONTACT_GAP = 1.65e-10
 
 
-#: Elements of the block of rows through which the Jacobian's row products are added
-#: (256 KiB: cache-sized, and no N x N temporary at any N).
+#: Elements of the block of rows in which the Jacobian is assembled (256 KiB: cache-sized,
+#: and no N x N temporary at any N).
 _BLOCK_ELEMENTS = 32768
-
-
-def _add_row_products(J: np.ndarray, s: np.ndarray, B: np.ndarray, block: np.ndarray,
-                      subtract: bool) -> None:
-    """``J +=`` (or ``-=``) ``s[:, None] * B`` block of rows by block of rows through
-    ``block`` (the same rounding as the whole-array expression)."""
-    rows = block.shape[0]
-    for i in range(0, J.shape[0], rows):
-        j = min(i + rows, J.shape[0])
-        tmp = block[:j - i]
-        np.multiply(s[i:j, None], B[i:j], out=tmp)
-        if subtract:
-            J[i:j] -= tmp
-        else:
-            J[i:j] += tmp
 
 
 class ErrorScales(NamedTuple):
@@ -160,7 +145,8 @@ class DrainageModel:
         else:
             self.inv_k = 0.0 if math.isinf(k) else 1.0 / k
             self.n_y = n
-            self.C_full = self.K + self.inv_k * np.outer(np.ones(n + 1), self.W)
+            # K + k^-1 1 W^T, the row k^-1 W broadcast (the same numbers, no N x N outer)
+            self.C_full = self.K + (self.inv_k * self.W)[None, :]
             self.C = self.C_full[:n]
             self.mass_extra = None
 
@@ -284,21 +270,11 @@ class DrainageModel:
     def _assemble_jacobian(self, lower, diag, upper, qm, qd, qp, Cf,
                            out: np.ndarray | None = None) -> np.ndarray:
         """``A^-1 (L + (dL/dh p) Cf)`` from the tridiagonal parts for the gap map ``Cf``
-        (``dh/dy``, ``(n + 1, n_y)``), plus a free sphere's two rows of motion; in place in
-        ``out`` (or a new array), the row products through a small block of rows, so no
-        N x N temporary is made."""
-        n, ny = self.n, Cf.shape[1]
-        J = np.empty((self.n_y, ny)) if out is None else out
-        Jn = J[:n]
-        np.multiply(qd[:, None], Cf[:n], out=Jn)
-        block = np.empty((max(1, min(n, _BLOCK_ELEMENTS // ny)), ny))
-        _add_row_products(Jn, qp, Cf[1:n + 1], block, subtract=False)
-        _add_row_products(Jn[1:], qm[1:], Cf[:n - 1], block, subtract=True)
-        idx = np.arange(n)
-        Jn[idx, idx] += diag
-        Jn[idx[:-1], idx[:-1] + 1] += upper
-        Jn[idx[:-1] + 1, idx[:-1]] += lower
-        Jn /= self.A[:, None]
+        (``dh/dy``, ``(n + 1, n_y)``), plus a free sphere's two rows of motion; in ``out``
+        (or a new array)."""
+        n = self.n
+        J = np.empty((self.n_y, Cf.shape[1])) if out is None else out
+        self._film_rows((lower, diag, upper, qm, qd, qp), Cf, J)
         if self.free:
             extra = J[n:]
             extra[:] = 0.0
@@ -306,6 +282,40 @@ class DrainageModel:
             extra[1, :n] = -self.W         # m dU/dt = k (X_m - Y) + F_applied - W^T sigma
             extra[1, n] = -self.k
         return J
+
+    def _film_rows(self, parts, Cf: np.ndarray, out: np.ndarray, c: float | None = None,
+                   C: np.ndarray | None = None) -> None:
+        """The film rows ``J = A^-1 (L + (dL/dh p) Cf)`` into ``out[:n]`` (or, given ``c``,
+        ``C - c J``), block of rows by block of rows: each row block is assembled in a
+        cache-sized work block, so no N x N temporary (nor, for ``C - c J``, any dense J) is
+        made; ``C - c J`` is written as ``(-c) J + C``, the same numbers."""
+        n = self.n
+        lower, diag, upper, qm, qd, qp = parts
+        ny = Cf.shape[1]
+        rows = max(1, min(n, _BLOCK_ELEMENTS // ny))
+        block = np.empty((rows, ny)) if c is not None else None
+        prod = np.empty((rows, ny))
+        A = self.A
+        for i in range(0, n, rows):
+            j = min(i + rows, n)
+            t = out[i:j] if c is None else block[:j - i]
+            pr = prod[:j - i]
+            np.multiply(qd[i:j, None], Cf[i:j], out=t)
+            np.multiply(qp[i:j, None], Cf[i + 1:j + 1], out=pr)
+            t += pr
+            lo = max(i, 1)  # row 0 has no face i - 1/2
+            np.multiply(qm[lo:j, None], Cf[lo - 1:j - 1], out=pr[lo - i:])
+            t[lo - i:] -= pr[lo - i:]
+            r = np.arange(i, j)
+            t[r - i, r] += diag[i:j]
+            ru = r[r < n - 1]
+            t[ru - i, ru + 1] += upper[ru]
+            rl = r[r >= 1]
+            t[rl - i, rl - 1] += lower[rl - 1]
+            t /= A[i:j, None]
+            if c is not None:
+                np.multiply(t, -c, out=t)
+                np.add(t, C[i:j], out=out[i:j])
 
     def jacobian_parts(self, t: float, p: np.ndarray) -> np.ndarray:
         """The tridiagonal parts of the Jacobian, ``(lower, diag, upper, qm, qd, qp)`` as a
@@ -323,14 +333,20 @@ class DrainageModel:
         return parts
 
     def newton_jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
-        """What the integrator keeps as its Jacobian: the dense ``J`` (elastic) or its
-        tridiagonal parts (viscoelastic). The dense one is the model's work array, overwritten
-        by the next call (the integrator keeps one Jacobian at a time)."""
-        if self.layer is not None:
+        """What the integrator keeps as its Jacobian: the tridiagonal parts (elastic on a
+        spring, viscoelastic; :meth:`jacobian_parts`, O(N): the dense ``J`` is assembled
+        only into the iteration matrix) or, for a free sphere, the dense ``J`` in the model's
+        work array, overwritten by the next call."""
+        if self.layer is not None or not self.free:
             return self.jacobian_parts(t, p)
         if self._jacobian_work is None:
             self._jacobian_work = np.empty((self.n_y, self.n_y))
         return self.jacobian(t, p, out=self._jacobian_work)
+
+    @property
+    def newton_jacobian_shape(self) -> tuple[int, int]:
+        """The shape of :meth:`newton_jacobian`'s array."""
+        return (6, self.n) if self.layer is not None or not self.free else (self.n_y,) * 2
 
     def iteration_matrix(self, c: float, J: np.ndarray) -> np.ndarray:
         """Newton's matrix ``M - c J`` of the corrector ``M (d + psi) = c f(y)``; for a
@@ -342,8 +358,11 @@ class DrainageModel:
             # C - c J, written as (-c) J + C (the same numbers) straight into a Fortran-
             # ordered work array, which LAPACK's getrf then factorises in place (no copy)
             if self._iteration_work is None:
-                self._iteration_work = np.empty(J.shape, order="F")
+                self._iteration_work = np.empty((self.n_y, self.n_y), order="F")
             M = self._iteration_work
+            if not self.free:  # J: the tridiagonal parts
+                self._film_rows(J, self.C_full, M, c, self.C)
+                return M
             np.multiply(J, -c, out=M)
             M += self.C
             return M

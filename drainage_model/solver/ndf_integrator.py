@@ -380,7 +380,7 @@ class NDFIntegrator:
                 raise ValueError("state array ve_J has the wrong shape")
             self.J = np.array(st["ve_J"], dtype=float)
         elif bool(st["has_J"]):
-            if st["J"].shape != (model.n_y, model.n_y):
+            if st["J"].shape != model.newton_jacobian_shape:
                 raise ValueError("state array J has the wrong shape")
             self.J = np.array(st["J"], dtype=float)
         else:
