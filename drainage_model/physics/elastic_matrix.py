@@ -403,7 +403,8 @@ def layer_correction_matrix(r: ArrayLike, *, poisson_ratio: float, thickness: fl
         Jr = j0(xc[:, None] * r[None, :])
         P = hat_hankel_transforms(r, xc)
         K += (Jr * fc[:, None]).T @ P
-    return 2.0 * K
+    K *= 2.0  # in place: no second N x N array at the build's peak
+    return K
 
 
 # ---------------------------------------------------------------------------------------------
