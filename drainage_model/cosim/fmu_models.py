@@ -144,7 +144,10 @@ class DrainageCore:
         if key not in _VARIABLE_SHAPES:
             return got.shape == reference.shape
         n = self._solver.n_y  # unknowns: nodal stresses (+ position, velocity of a free sphere)
-        if key in ("solver/J", "solver/LU"):
+        if key == "solver/J":  # the dense Jacobian or, on a large grid, its tridiagonal parts
+            model = getattr(self._solver, "model", None)
+            return got.shape in ((0, 0), getattr(model, "newton_jacobian_shape", (n, n)))
+        if key == "solver/LU":
             return got.shape in ((0, 0), (n, n))
         if key == "solver/piv":
             return got.shape in ((0,), (n,))

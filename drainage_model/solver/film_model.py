@@ -48,9 +48,22 @@ from .viscoelastic_layer import ViscoelasticChain, ViscoelasticLayer
 VDW_CONTACT_GAP = 1.65e-10
 
 
-#: Elements of the block of rows in which the Jacobian is assembled (256 KiB: cache-sized,
-#: and no N x N temporary at any N).
-_BLOCK_ELEMENTS = 32768
+#: Elements of the block of rows in which the Jacobian and the Newton matrix are assembled
+#: (1 MiB: one block up to ~360 nodes, so no Python loop there; no N x N temporary beyond).
+_BLOCK_ELEMENTS = 131072
+#: Largest dense Jacobian (bytes) the Newton iteration keeps next to its matrix ``C - c J``
+#: (8 MiB, ~1000 nodes). Larger, only the Jacobian's tridiagonal parts are kept and ``C - c J``
+#: is assembled from them at each factorisation (the same numbers): one N x N array less, for
+#: an O(N^2) assembly that is small beside the O(N^3) factorisation there. A free sphere keeps
+#: its dense Jacobian (its two rows of motion).
+DENSE_JACOBIAN_MAX_BYTES = 8 * 2**20
+
+
+def _store_c_minus(M: np.ndarray, C: np.ndarray, cJ: np.ndarray, i: int, j: int) -> None:
+    """``M[i:j] = C[i:j] - cJ`` for the rows ``cJ`` of ``c J`` (overwritten): the arithmetic
+    on contiguous rows, then one copy into the (Fortran-ordered) ``M``."""
+    np.subtract(C[i:j], cJ, out=cJ)
+    M[i:j] = cJ
 
 
 class ErrorScales(NamedTuple):
@@ -119,6 +132,8 @@ class DrainageModel:
         # iteration matrix that its LU factorisation overwrites
         self._jacobian_work: np.ndarray | None = None
         self._iteration_work: np.ndarray | None = None
+        #: whether the Newton iteration keeps the dense Jacobian (else its tridiagonal parts)
+        self.dense_newton_jacobian = self.free or 8 * self.n_y**2 <= DENSE_JACOBIAN_MAX_BYTES
         self._norm_work: np.ndarray | None = None  # |C e| / scale of the error norm
 
     def _build_mechanics(self, ap) -> None:
@@ -288,7 +303,7 @@ class DrainageModel:
         """The film rows ``J = A^-1 (L + (dL/dh p) Cf)`` into ``out[:n]`` (or, given ``c``,
         ``C - c J``), block of rows by block of rows: each row block is assembled in a
         cache-sized work block, so no N x N temporary (nor, for ``C - c J``, any dense J) is
-        made; ``C - c J`` is written as ``(-c) J + C``, the same numbers."""
+        made."""
         n = self.n
         lower, diag, upper, qm, qd, qp = parts
         ny = Cf.shape[1]
@@ -314,8 +329,8 @@ class DrainageModel:
             t[rl - i, rl - 1] += lower[rl - 1]
             t /= A[i:j, None]
             if c is not None:
-                np.multiply(t, -c, out=t)
-                np.add(t, C[i:j], out=out[i:j])
+                np.multiply(t, c, out=t)
+                _store_c_minus(out, C, t, i, j)
 
     def jacobian_parts(self, t: float, p: np.ndarray) -> np.ndarray:
         """The tridiagonal parts of the Jacobian, ``(lower, diag, upper, qm, qd, qp)`` as a
@@ -333,11 +348,11 @@ class DrainageModel:
         return parts
 
     def newton_jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
-        """What the integrator keeps as its Jacobian: the tridiagonal parts (elastic on a
-        spring, viscoelastic; :meth:`jacobian_parts`, O(N): the dense ``J`` is assembled
-        only into the iteration matrix) or, for a free sphere, the dense ``J`` in the model's
-        work array, overwritten by the next call."""
-        if self.layer is not None or not self.free:
+        """What the integrator keeps as its Jacobian: the tridiagonal parts (viscoelastic, and
+        an elastic model too large for :data:`DENSE_JACOBIAN_MAX_BYTES`; :meth:`jacobian_parts`,
+        O(N): the dense ``J`` is then assembled only into the iteration matrix) or the dense
+        ``J`` in the model's work array, overwritten by the next call."""
+        if self.layer is not None or not self.dense_newton_jacobian:
             return self.jacobian_parts(t, p)
         if self._jacobian_work is None:
             self._jacobian_work = np.empty((self.n_y, self.n_y))
@@ -346,7 +361,9 @@ class DrainageModel:
     @property
     def newton_jacobian_shape(self) -> tuple[int, int]:
         """The shape of :meth:`newton_jacobian`'s array."""
-        return (6, self.n) if self.layer is not None or not self.free else (self.n_y,) * 2
+        if self.layer is not None or not self.dense_newton_jacobian:
+            return (6, self.n)
+        return (self.n_y, self.n_y)
 
     def iteration_matrix(self, c: float, J: np.ndarray) -> np.ndarray:
         """Newton's matrix ``M - c J`` of the corrector ``M (d + psi) = c f(y)``; for a
@@ -355,16 +372,20 @@ class DrainageModel:
         ``G_eff`` of this ``c``. The elastic one is the model's work array, overwritten by the
         next call (and by the LU factorisation made of it)."""
         if self.layer is None:
-            # C - c J, written as (-c) J + C (the same numbers) straight into a Fortran-
-            # ordered work array, which LAPACK's getrf then factorises in place (no copy)
+            # C - c J straight into a Fortran-ordered work array, which LAPACK's getrf then
+            # factorises in place (no copy), through a C-ordered block of rows
             if self._iteration_work is None:
                 self._iteration_work = np.empty((self.n_y, self.n_y), order="F")
             M = self._iteration_work
-            if not self.free:  # J: the tridiagonal parts
+            if not self.dense_newton_jacobian:  # J: the tridiagonal parts
                 self._film_rows(J, self.C_full, M, c, self.C)
                 return M
-            np.multiply(J, -c, out=M)
-            M += self.C
+            rows = max(1, min(self.n_y, _BLOCK_ELEMENTS // self.n_y))
+            block = np.empty((rows, self.n_y))
+            for i in range(0, self.n_y, rows):
+                j = min(i + rows, self.n_y)
+                np.multiply(J[i:j], c, out=block[:j - i])
+                _store_c_minus(M, self.C, block[:j - i], i, j)
             return M
         n = self.n
         Cf = self.layer.gap_matrix(c)

@@ -146,21 +146,25 @@ def test_viscoelastic_iteration_matrix_is_the_derivative_of_the_corrector(rheolo
 
 @pytest.mark.parametrize("name", ["default", "surface_forces", "free_sphere"])
 @pytest.mark.parametrize("nodes", [50, 1200], ids=["one_block", "many_blocks"])
-def test_newton_iteration_matrix_is_c_minus_c_times_the_dense_jacobian(name, nodes):
-    """The integrator keeps the Jacobian's tridiagonal parts (a free sphere: the dense J) and
+@pytest.mark.parametrize("dense", [True, False], ids=["dense_J", "parts"])
+def test_newton_iteration_matrix_is_c_minus_c_times_the_dense_jacobian(name, nodes, dense):
+    """The integrator keeps the dense Jacobian or (large grids) its tridiagonal parts, and
     assembles ``C - c J`` block of rows by block of rows into LAPACK's Fortran-ordered array:
     the very numbers of ``C - c J`` from the dense Jacobian (the same operations in the same
-    order; exact in one process), with 50 nodes in one block and 1200 over many."""
+    order; exact in one process), in either mode, with 50 nodes in one block and 1200 over
+    many. A free sphere always keeps its dense Jacobian."""
     sc, t = _scenes()[name]
     sc = dc.replace(sc, numerics=dc.replace(sc.numerics, radial_nodes=nodes))
     sol = DrainageSolver(sc)
     y = sol.state_vector
     y[:sol.n] = np.linspace(2e4, 0.0, sol.n)  # a pressurised film (no run needed)
     model = sol.model
+    model.dense_newton_jacobian = dense or model.free
     c = 0.37
     expected = model.C - c * model.jacobian(t, y)
-    M = model.iteration_matrix(c, model.newton_jacobian(t, y))
+    J = model.newton_jacobian(t, y)
+    assert J.shape == model.newton_jacobian_shape
+    assert J.shape == ((sol.n_y, sol.n_y) if dense or model.free else (6, sol.n))
+    M = model.iteration_matrix(c, J)
     assert M.flags.f_contiguous
     assert np.array_equal(M, expected)
-    if not model.free:
-        assert model.newton_jacobian(t, y).shape == model.newton_jacobian_shape == (6, sol.n)

@@ -75,3 +75,24 @@ def test_integrator_state_round_trip_is_bit_identical():
         b.integrator.step(100.0)
     np.testing.assert_array_equal(a.integrator.D, b.integrator.D)
     assert a.integrator.t == b.integrator.t
+
+
+def test_tridiagonal_jacobian_mode_runs_and_rolls_back_bit_identically():
+    """A large grid keeps only the Jacobian's tridiagonal parts (``C - c J`` assembled from
+    them at each factorisation, the same numbers): forced on a small grid, the run equals the
+    dense-Jacobian run bit for bit, and its state (the parts under "J") rolls back exactly."""
+    dense, parts = _solver(), _solver()
+    parts.model.dense_newton_jacobian = False
+    assert dense.model.dense_newton_jacobian
+    dense.advance_to(30.0)
+    parts.advance_to(30.0)
+    saved = parts.get_state()
+    assert saved["J"].shape in ((0, 0), (6, parts.n))
+    dense.advance_to(60.0)
+    parts.advance_to(60.0)
+    assert np.array_equal(dense.state_vector, parts.state_vector)
+    assert dense.stats == parts.stats
+    end = parts.state_vector
+    parts.set_state(saved)
+    parts.advance_to(60.0)
+    assert np.array_equal(parts.state_vector, end)
