@@ -38,6 +38,7 @@ from ..physics.radial_grid import RadialGrid
 from ..physics.surface_forces import disjoining_pressure_for
 from .errors import DrainageSolverError
 from .motor_drive import MotorDrive
+from .newton_matrix import DENSE_JACOBIAN_MAX_BYTES, c_minus, film_rows
 from .viscoelastic_layer import ViscoelasticChain, ViscoelasticLayer
 
 #: Film thickness (m) at which a film under an unregularised attractive van der Waals law
@@ -46,24 +47,6 @@ from .viscoelastic_layer import ViscoelasticChain, ViscoelasticLayer
 #: "universal" contact separation D0 at which the continuum Hamaker law gives the measured
 #: surface energies (Israelachvili, Intermolecular and Surface Forces, 3rd ed. 2011, §13.6).
 VDW_CONTACT_GAP = 1.65e-10
-
-
-#: Elements of the block of rows in which the Jacobian and the Newton matrix are assembled
-#: (1 MiB: one block up to ~360 nodes, so no Python loop there; no N x N temporary beyond).
-_BLOCK_ELEMENTS = 131072
-#: Largest dense Jacobian (bytes) the Newton iteration keeps next to its matrix ``C - c J``
-#: (8 MiB, ~1000 nodes). Larger, only the Jacobian's tridiagonal parts are kept and ``C - c J``
-#: is assembled from them at each factorisation (the same numbers): one N x N array less, for
-#: an O(N^2) assembly that is small beside the O(N^3) factorisation there. A free sphere keeps
-#: its dense Jacobian (its two rows of motion).
-DENSE_JACOBIAN_MAX_BYTES = 8 * 2**20
-
-
-def _store_c_minus(M: np.ndarray, C: np.ndarray, cJ: np.ndarray, i: int, j: int) -> None:
-    """``M[i:j] = C[i:j] - cJ`` for the rows ``cJ`` of ``c J`` (overwritten): the arithmetic
-    on contiguous rows, then one copy into the (Fortran-ordered) ``M``."""
-    np.subtract(C[i:j], cJ, out=cJ)
-    M[i:j] = cJ
 
 
 class ErrorScales(NamedTuple):
@@ -289,7 +272,7 @@ class DrainageModel:
         (or a new array)."""
         n = self.n
         J = np.empty((self.n_y, Cf.shape[1])) if out is None else out
-        self._film_rows((lower, diag, upper, qm, qd, qp), Cf, J)
+        film_rows((lower, diag, upper, qm, qd, qp), Cf, self.A, J)
         if self.free:
             extra = J[n:]
             extra[:] = 0.0
@@ -297,40 +280,6 @@ class DrainageModel:
             extra[1, :n] = -self.W         # m dU/dt = k (X_m - Y) + F_applied - W^T sigma
             extra[1, n] = -self.k
         return J
-
-    def _film_rows(self, parts, Cf: np.ndarray, out: np.ndarray, c: float | None = None,
-                   C: np.ndarray | None = None) -> None:
-        """The film rows ``J = A^-1 (L + (dL/dh p) Cf)`` into ``out[:n]`` (or, given ``c``,
-        ``C - c J``), block of rows by block of rows: each row block is assembled in a
-        cache-sized work block, so no N x N temporary (nor, for ``C - c J``, any dense J) is
-        made."""
-        n = self.n
-        lower, diag, upper, qm, qd, qp = parts
-        ny = Cf.shape[1]
-        rows = max(1, min(n, _BLOCK_ELEMENTS // ny))
-        block = np.empty((rows, ny)) if c is not None else None
-        prod = np.empty((rows, ny))
-        A = self.A
-        for i in range(0, n, rows):
-            j = min(i + rows, n)
-            t = out[i:j] if c is None else block[:j - i]
-            pr = prod[:j - i]
-            np.multiply(qd[i:j, None], Cf[i:j], out=t)
-            np.multiply(qp[i:j, None], Cf[i + 1:j + 1], out=pr)
-            t += pr
-            lo = max(i, 1)  # row 0 has no face i - 1/2
-            np.multiply(qm[lo:j, None], Cf[lo - 1:j - 1], out=pr[lo - i:])
-            t[lo - i:] -= pr[lo - i:]
-            r = np.arange(i, j)
-            t[r - i, r] += diag[i:j]
-            ru = r[r < n - 1]
-            t[ru - i, ru + 1] += upper[ru]
-            rl = r[r >= 1]
-            t[rl - i, rl - 1] += lower[rl - 1]
-            t /= A[i:j, None]
-            if c is not None:
-                np.multiply(t, c, out=t)
-                _store_c_minus(out, C, t, i, j)
 
     def jacobian_parts(self, t: float, p: np.ndarray) -> np.ndarray:
         """The tridiagonal parts of the Jacobian, ``(lower, diag, upper, qm, qd, qp)`` as a
@@ -378,14 +327,9 @@ class DrainageModel:
                 self._iteration_work = np.empty((self.n_y, self.n_y), order="F")
             M = self._iteration_work
             if not self.dense_newton_jacobian:  # J: the tridiagonal parts
-                self._film_rows(J, self.C_full, M, c, self.C)
-                return M
-            rows = max(1, min(self.n_y, _BLOCK_ELEMENTS // self.n_y))
-            block = np.empty((rows, self.n_y))
-            for i in range(0, self.n_y, rows):
-                j = min(i + rows, self.n_y)
-                np.multiply(J[i:j], c, out=block[:j - i])
-                _store_c_minus(M, self.C, block[:j - i], i, j)
+                film_rows(J, self.C_full, self.A, M, c, self.C)
+            else:
+                c_minus(M, self.C, J, c)
             return M
         n = self.n
         Cf = self.layer.gap_matrix(c)
