@@ -38,6 +38,7 @@ from ..physics.radial_grid import RadialGrid
 from ..physics.surface_forces import disjoining_pressure_for
 from .errors import DrainageSolverError
 from .motor_drive import MotorDrive
+from .newton_matrix import DENSE_JACOBIAN_MAX_BYTES, c_minus, film_rows
 from .viscoelastic_layer import ViscoelasticChain, ViscoelasticLayer
 
 #: Film thickness (m) at which a film under an unregularised attractive van der Waals law
@@ -110,6 +111,13 @@ class DrainageModel:
             drag = 6.0 * math.pi * fl.viscosity * g.sphere_radius**2 / (self.h0 + self.hs)
             speed = max(abs(self.initial_velocity), abs(self.applied_force) / drag, speed)
         self.speed_scale = speed
+        # the dense Newton work arrays (n_y x n_y), made on first use: the Jacobian and the
+        # iteration matrix that its LU factorisation overwrites
+        self._jacobian_work: np.ndarray | None = None
+        self._iteration_work: np.ndarray | None = None
+        #: whether the Newton iteration keeps the dense Jacobian (else its tridiagonal parts)
+        self.dense_newton_jacobian = self.free or 8 * self.n_y**2 <= DENSE_JACOBIAN_MAX_BYTES
+        self._norm_work: np.ndarray | None = None  # |C e| / scale of the error norm
 
     def _build_mechanics(self, ap) -> None:
         """The spring, the free sphere and the constant mass matrix ``C`` (module doc)."""
@@ -135,7 +143,8 @@ class DrainageModel:
         else:
             self.inv_k = 0.0 if math.isinf(k) else 1.0 / k
             self.n_y = n
-            self.C_full = self.K + self.inv_k * np.outer(np.ones(n + 1), self.W)
+            # K + k^-1 1 W^T, the row k^-1 W broadcast (the same numbers, no N x N outer)
+            self.C_full = self.K + (self.inv_k * self.W)[None, :]
             self.C = self.C_full[:n]
             self.mass_extra = None
 
@@ -248,30 +257,28 @@ class DrainageModel:
             qm[1:] += lower * dpi[:-1]
         return (lower, diag, upper), (qm, qd, qp)
 
-    def jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
-        """``df/dy`` (dense, n_y x n_y) of the elastic model at the state ``p``."""
+    def jacobian(self, t: float, p: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """``df/dy`` (dense, n_y x n_y) of the elastic model at the state ``p`` (written into
+        ``out`` if given)."""
         (lower, diag, upper), (qm, qd, qp) = self.film_jacobian_parts(t, p)
-        J = self._assemble_jacobian(lower, diag, upper, qm, qd, qp, self.C_full)
+        J = self._assemble_jacobian(lower, diag, upper, qm, qd, qp, self.C_full, out)
         self.counters["njev"] += 1
         return J
 
-    def _assemble_jacobian(self, lower, diag, upper, qm, qd, qp, Cf) -> np.ndarray:
+    def _assemble_jacobian(self, lower, diag, upper, qm, qd, qp, Cf,
+                           out: np.ndarray | None = None) -> np.ndarray:
         """``A^-1 (L + (dL/dh p) Cf)`` from the tridiagonal parts for the gap map ``Cf``
-        (``dh/dy``, ``(n + 1, n_y)``), plus a free sphere's two rows of motion."""
+        (``dh/dy``, ``(n + 1, n_y)``), plus a free sphere's two rows of motion; in ``out``
+        (or a new array)."""
         n = self.n
-        J = qd[:, None] * Cf[:n] + qp[:, None] * Cf[1:n + 1]
-        J[1:] -= qm[1:, None] * Cf[:n - 1]
-        idx = np.arange(n)
-        J[idx, idx] += diag
-        J[idx[:-1], idx[:-1] + 1] += upper
-        J[idx[:-1] + 1, idx[:-1]] += lower
-        J /= self.A[:, None]
+        J = np.empty((self.n_y, Cf.shape[1])) if out is None else out
+        film_rows((lower, diag, upper, qm, qd, qp), Cf, self.A, J)
         if self.free:
-            extra = np.zeros((2, self.n_y))
+            extra = J[n:]
+            extra[:] = 0.0
             extra[0, n + 1] = 1.0          # dY/dt = U
             extra[1, :n] = -self.W         # m dU/dt = k (X_m - Y) + F_applied - W^T sigma
             extra[1, n] = -self.k
-            J = np.vstack((J, extra))
         return J
 
     def jacobian_parts(self, t: float, p: np.ndarray) -> np.ndarray:
@@ -290,17 +297,40 @@ class DrainageModel:
         return parts
 
     def newton_jacobian(self, t: float, p: np.ndarray) -> np.ndarray:
-        """What the integrator keeps as its Jacobian: the dense ``J`` (elastic) or its
-        tridiagonal parts (viscoelastic)."""
-        return self.jacobian(t, p) if self.layer is None else self.jacobian_parts(t, p)
+        """What the integrator keeps as its Jacobian: the tridiagonal parts (viscoelastic, and
+        an elastic model too large for :data:`DENSE_JACOBIAN_MAX_BYTES`; :meth:`jacobian_parts`,
+        O(N): the dense ``J`` is then assembled only into the iteration matrix) or the dense
+        ``J`` in the model's work array, overwritten by the next call."""
+        if self.layer is not None or not self.dense_newton_jacobian:
+            return self.jacobian_parts(t, p)
+        if self._jacobian_work is None:
+            self._jacobian_work = np.empty((self.n_y, self.n_y))
+        return self.jacobian(t, p, out=self._jacobian_work)
+
+    @property
+    def newton_jacobian_shape(self) -> tuple[int, int]:
+        """The shape of :meth:`newton_jacobian`'s array."""
+        if self.layer is not None or not self.dense_newton_jacobian:
+            return (6, self.n)
+        return (self.n_y, self.n_y)
 
     def iteration_matrix(self, c: float, J: np.ndarray) -> np.ndarray:
         """Newton's matrix ``M - c J`` of the corrector ``M (d + psi) = c f(y)``; for a
         viscoelastic layer ``M_eff - c J_eff`` with the linear, diagonal q equations
         eliminated exactly, assembled from the tridiagonal parts ``J`` for the gap map
-        ``G_eff`` of this ``c``."""
+        ``G_eff`` of this ``c``. The elastic one is the model's work array, overwritten by the
+        next call (and by the LU factorisation made of it)."""
         if self.layer is None:
-            return self.C - c * J
+            # C - c J straight into a Fortran-ordered work array, which LAPACK's getrf then
+            # factorises in place (no copy), through a C-ordered block of rows
+            if self._iteration_work is None:
+                self._iteration_work = np.empty((self.n_y, self.n_y), order="F")
+            M = self._iteration_work
+            if not self.dense_newton_jacobian:  # J: the tridiagonal parts
+                film_rows(J, self.C_full, self.A, M, c, self.C)
+            else:
+                c_minus(M, self.C, J, c)
+            return M
         n = self.n
         Cf = self.layer.gap_matrix(c)
         lower, diag, upper, qm, qd, qp = J
@@ -406,9 +436,15 @@ class DrainageModel:
             return self._layer_error_norm(e, scales, Ce)
         if Ce is None:
             Ce = self.C_full @ e
-        # ndarray methods, not np.max/np.abs wrappers: this runs ~10 times per step
+        # ndarray methods, not np.max/np.abs wrappers, and a work array for |C e|/scale: this
+        # runs ~10 times per step (max |e| = max(max e, -min e), with no |e| array)
         if self.surface is None and not self.free:
-            return max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e).max()) / p_scale)
+            w = self._norm_work
+            if w is None or w.shape != Ce.shape:
+                w = self._norm_work = np.empty_like(Ce)
+            np.abs(Ce, out=w)
+            np.divide(w, h_scale, out=w)
+            return max(float(w.max()), float(max(e.max(), -e.min())) / p_scale)
         n = self.n
         # the pressure part is the film pressure's error, e_p = e_sigma - Pi'(h) e_h: the
         # stress sigma = p + Pi is dominated by Pi where the film barely flows, and a
