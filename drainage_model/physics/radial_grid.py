@@ -129,3 +129,56 @@ def zone_grid(outer_radius: float, n_panels: int, zone_radius: float,
 def uniform_grid(outer_radius: float, n_panels: int) -> RadialGrid:
     """The paper's grid: evenly spaced nodes on ``[0, r_max]``."""
     return RadialGrid(outer_radius * np.arange(n_panels + 1) / n_panels)
+
+
+def density_grid(knots: np.ndarray, density: np.ndarray, n_panels: int) -> RadialGrid:
+    """Grid that equidistributes ``density`` (nodes per metre, up to a factor; piecewise
+    linear between ``knots``, which run from 0 to ``r_max``): node ``k`` sits where the
+    integral of the density from 0 reaches ``k / n_panels`` of its total.
+
+    The map ``r(s)`` has a continuous derivative ``1 / density`` (a smooth density gives a
+    smooth map, which keeps the finite-volume scheme second order), and the grid with
+    ``n_panels / 2`` panels is every second node of this one.
+    """
+    x = np.asarray(knots, dtype=float)
+    rho = np.asarray(density, dtype=float)
+    if n_panels < 2:
+        raise ValueError("n_panels must be >= 2")
+    if x.ndim != 1 or x.shape != rho.shape or x.size < 2 or x[0] != 0.0 \
+            or np.any(np.diff(x) <= 0) or not np.all(rho > 0) or not np.isfinite(rho).all():
+        raise ValueError("density grid: knots must increase from 0, density must be > 0")
+    dx = np.diff(x)
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (rho[:-1] + rho[1:]) * dx)))
+    target = cum[-1] * np.arange(n_panels + 1) / n_panels
+    j = np.clip(np.searchsorted(cum, target, side="right") - 1, 0, x.size - 2)
+    # within knot interval j: rho_j u + (rho_{j+1} - rho_j) u^2 / (2 dx_j) = target - cum_j
+    a = 0.5 * (rho[j + 1] - rho[j]) / dx[j]
+    b = rho[j]
+    c = target - cum[j]
+    disc = np.sqrt(np.maximum(b * b + 4.0 * a * c, 0.0))
+    u = 2.0 * c / (b + disc)  # the root in [0, dx_j], free of cancellation for a -> 0
+    r = x[j] + np.minimum(u, dx[j])
+    r[0] = 0.0
+    r[-1] = x[-1]
+    return RadialGrid(r)
+
+
+def refined_grid(grid: RadialGrid) -> RadialGrid:
+    """Twice the panels of ``grid`` on (nearly) its own map: the nodes kept, a node inserted
+    in every panel by the four-point (cubic) interpolation of ``r(s)`` at the panel's middle,
+    one-sided at the ends. Exact for a map that is cubic in ``s`` over four nodes, so the
+    refined grid is as smooth as the grid; ``grid`` is its every second node."""
+    r = grid.r
+    if r.size < 4:
+        mid = 0.5 * (r[:-1] + r[1:])
+    else:
+        mid = np.empty(r.size - 1)
+        mid[1:-1] = (9.0 * (r[1:-2] + r[2:-1]) - (r[:-3] + r[3:])) / 16.0
+        mid[0] = (3.0 * r[0] + 6.0 * r[1] - r[2]) / 8.0
+        mid[-1] = (3.0 * r[-1] + 6.0 * r[-2] - r[-3]) / 8.0
+        bad = (mid <= r[:-1]) | (mid >= r[1:])
+        mid[bad] = 0.5 * (r[:-1] + r[1:])[bad]  # a grid too rough for the cubic: midpoints
+    out = np.empty(2 * r.size - 1)
+    out[::2] = r
+    out[1::2] = mid
+    return RadialGrid(out)

@@ -32,7 +32,7 @@ from ..scenario.parameters import DEFAULT_CONTACT_ZONE_DEPTH
 from .result import ErrorEstimate, Result
 
 __all__ = ["ATOL_FLOOR_FACTOR", "COMPANION_RTOL_FACTOR", "RICHARDSON_DIVISOR", "STEP_SAMPLES",
-           "ZONE_DEPTH", "nodes_for", "richardson_estimate"]
+           "ZONE_DEPTH", "node_errors", "nodes_for", "richardson_estimate"]
 
 #: The default contact zone: h <= min h + ZONE_DEPTH (m).
 ZONE_DEPTH = DEFAULT_CONTACT_ZONE_DEPTH
@@ -74,11 +74,8 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
     initial state is the same in both runs) nothing was compared and ``met`` is False.
     """
     idx = _shared_nodes(r_fine, r_coarse)
-    tf, tc = fine.extra["gap_times"], coarse.extra["gap_times"]
     t_cut, contact_err = _contact_window(fine, coarse)
-    common, i_f, i_c = np.intersect1d(tf[tf <= t_cut], tc[tc <= t_cut], return_indices=True)
-    if common.size == 0:
-        raise ValueError("the fine and the companion run share no sample time")
+    common, i_f, i_c = _common_samples(fine, coarse, t_cut)
     # t = 0 is the initial state, the same in both runs by construction: no comparison
     compared = int(np.count_nonzero(common > 0.0))
     floor = ATOL_FLOOR_FACTOR * atol
@@ -105,6 +102,30 @@ def richardson_estimate(fine: Result, coarse: Result, *, r_fine: np.ndarray,
                          method="richardson", companion_nodes=int(r_coarse.size),
                          rtol=float(rtol), companion_rtol=float(companion_rtol),
                          contact_time=contact_err, samples=compared)
+
+
+def _common_samples(fine: Result, coarse: Result, t_cut: float):
+    """``(times, fine rows, companion rows)`` of the sample times both runs reached up to
+    ``t_cut``."""
+    tf, tc = fine.extra["gap_times"], coarse.extra["gap_times"]
+    common, i_f, i_c = np.intersect1d(tf[tf <= t_cut], tc[tc <= t_cut], return_indices=True)
+    if common.size == 0:
+        raise ValueError("the fine and the companion run share no sample time")
+    return common, i_f, i_c
+
+
+def node_errors(fine: Result, coarse: Result, *, r_fine: np.ndarray, r_coarse: np.ndarray,
+                zone_depth: float = ZONE_DEPTH) -> np.ndarray:
+    """The Richardson error of ``fine`` at each of the companion's nodes: the largest over
+    the samples that :func:`richardson_estimate` compares, where the node is in that time's
+    contact zone (0 where it never is): where the pair's error is."""
+    idx = _shared_nodes(r_fine, r_coarse)
+    _, i_f, i_c = _common_samples(fine, coarse, _contact_window(fine, coarse)[0])
+    Hf = fine.extra["gaps"][i_f]
+    on_shared = Hf[:, idx]
+    err = np.abs(on_shared - coarse.extra["gaps"][i_c]) / RICHARDSON_DIVISOR
+    zone = on_shared <= Hf.min(axis=1, keepdims=True) + zone_depth
+    return np.max(np.where(zone, err, 0.0), axis=0)
 
 
 #: Output times closer to a contact than this many times the two runs' difference in contact

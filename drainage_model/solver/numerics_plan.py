@@ -30,13 +30,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics.radial_grid import RadialGrid, stretched_grid, zone_grid
+from ..physics.radial_grid import RadialGrid, refined_grid, stretched_grid, zone_grid
 from .error_estimate import (
     COMPANION_RTOL_FACTOR,
     STEP_SAMPLES,
+    node_errors,
     nodes_for,
     richardson_estimate,
 )
+from .grid_adaptation import adapted_grid, density_panels, error_density
 from .protocol_run import run_protocol
 
 __all__ = ["NumericsPlan", "companion_grid", "default_grid", "plan_numerics", "refined_plan",
@@ -74,6 +76,12 @@ SURFACE_FORCE_RESOLUTION = 8.0
 #: rtol h, its 4 rtol companion's error smaller; measured / estimate 1.57 and 1.55 in 2 of 20
 #: random scenes, 0.85 and 1.07 with the cap).
 MIN_STEPS_PER_RUN = 64
+#: Adapted pilot pairs (:func:`_adapted_plan`): their panels, how many run one after the
+#: other (each on the grid the pair before it equidistributes), and the zone pilot's panel
+#: count above which they run (below it the zone grid is already cheap).
+ADAPT_PILOT_PANELS = 80
+ADAPT_PASSES = 2
+ADAPT_ABOVE = 400
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,12 +161,23 @@ def _pilot_scenario(scenario):
 
 
 def _zone_radius(result, r: np.ndarray, depth: float) -> float:
-    """Largest radius of the contact zone (h <= min h + depth) over the run's times."""
+    """Largest radius of the contact zone (h <= min h + depth) over the run's times: where h
+    crosses min h + depth beyond the zone's last node, interpolated linearly (the pilot's
+    nodes are far apart where its grid widens)."""
     gaps = result.extra["gaps"]
     if gaps.size == 0:
         return 0.0
-    zone = gaps <= gaps.min(axis=1, keepdims=True) + depth
-    return float(np.max(np.where(zone, r[None, :], 0.0)))
+    level = gaps.min(axis=1, keepdims=True) + depth
+    zone = gaps <= level
+    last = np.max(np.where(zone, np.arange(r.size)[None, :], 0), axis=1)  # per time
+    edge = r[last]
+    inner = last < r.size - 1
+    k = last[inner]
+    rows = np.nonzero(inner)[0]
+    h0, h1 = gaps[rows, k], gaps[rows, k + 1]
+    frac = np.clip((level[rows, 0] - h0) / np.where(h1 > h0, h1 - h0, np.inf), 0.0, 1.0)
+    edge[inner] = r[k] + frac * (r[k + 1] - r[k])
+    return float(np.max(edge))
 
 
 def _surface_force_panels(scenario, pilot, zone: float) -> int:
@@ -231,21 +250,10 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
     pilot_deformation = None
     pilot_steps = pilot_lu_share = None
     try:
-        pair = ((PILOT_PANELS, pilot_rtol),
-                (PILOT_PANELS // 2, COMPANION_RTOL_FACTOR * pilot_rtol))
-        grids, runs = [], []
-        for panels, rtol in pair:  # the second run sampled at the first one's steps
-            g = zone_grid(r_max, panels, zone0, ZONE_FRACTION)
-            sol = make_solver(pilot, grid=g, rtol=rtol)
-            samples = runs[0].extra["gap_times"] if runs else None
-            runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True,
-                                     sample_times=samples,
-                                     sample_steps=0 if runs else STEP_SAMPLES))
-            grids.append(g)
-        est = richardson_estimate(runs[0], runs[1], r_fine=grids[0].r, r_coarse=grids[1].r,
-                                  atol=0.0, accuracy=nm.accuracy, zone_depth=depth)
+        g0 = zone_grid(r_max, PILOT_PANELS, zone0, ZONE_FRACTION)
+        est, runs = _pilot_pair(pilot, make_solver, g0, pilot_rtol, depth, nm.accuracy)
         error = est.profile if est.compared else None  # nothing compared: plan blind
-        zone = max(_zone_radius(runs[0], grids[0].r, depth), 0.5 * zone0)
+        zone = max(_zone_radius(runs[0], g0.r, depth), 0.5 * zone0)
         deformation = runs[0].central_deformation
         pilot_steps = int(runs[0].stats.get("steps", 0)) or None
         if pilot_steps:
@@ -263,10 +271,16 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
         rtol = nm.rtol if nm.rtol is not None else float(
             min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, pilot_rtol / factor)))
         predicted = error / factor
-    if error is not None and getattr(scenario, "surface_forces", None) is not None \
-            and scenario.surface_forces.active:
+    if error is not None and _surface_forces_on(scenario):
         panels = max(panels, _surface_force_panels(scenario, runs[0], zone))
     grid = zone_grid(r_max, panels, zone, ZONE_FRACTION)
+    if error is not None and panels > ADAPT_ABOVE and not _surface_forces_on(scenario):
+        adapted = _adapted_plan(pilot, make_solver, (g0, runs), pilot_rtol, depth, target)
+        if adapted is not None and adapted[0].n_nodes < grid.n_nodes:
+            grid, factor = adapted
+            rtol = nm.rtol if nm.rtol is not None else float(
+                min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, pilot_rtol / factor)))
+            predicted = target
     return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
                         companion_rtol=min(0.1, COMPANION_RTOL_FACTOR * rtol),
                         origin="accuracy", zone_radius=zone, predicted_error=predicted,
@@ -277,12 +291,66 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
                         pilot_rtol=pilot_rtol if pilot_steps else None)
 
 
+def _surface_forces_on(scenario) -> bool:
+    sf = getattr(scenario, "surface_forces", None)
+    return sf is not None and sf.active
+
+
+def _pilot_pair(pilot, make_solver, grid: RadialGrid, rtol: float, depth: float,
+                accuracy: float):
+    """A pilot run on ``grid`` at ``rtol`` and its companion (every second node,
+    COMPANION_RTOL_FACTOR times the tolerance, sampled at the first run's steps): the
+    Richardson estimate and the two results (with their gaps)."""
+    comp = companion_grid(grid)
+    runs = []
+    for g, tol in ((grid, rtol), (comp, COMPANION_RTOL_FACTOR * rtol)):
+        sol = make_solver(pilot, grid=g, rtol=tol)
+        samples = runs[0].extra["gap_times"] if runs else None
+        runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True,
+                                 sample_times=samples,
+                                 sample_steps=0 if runs else STEP_SAMPLES))
+    est = richardson_estimate(runs[0], runs[1], r_fine=grid.r, r_coarse=comp.r, atol=0.0,
+                              accuracy=accuracy, zone_depth=depth)
+    return est, runs
+
+
+def _adapted_plan(pilot, make_solver, first, rtol: float, depth: float,
+                  target: float) -> tuple[RadialGrid, float] | None:
+    """``(grid, factor)``: the grid that equidistributes the pilot pairs' per-node error at
+    ``target`` (:mod:`.grid_adaptation`) and the factor by which the last pair's error must
+    drop (the tolerance drops by it too, as for the zone grid), or None if a pair fails.
+
+    The zone pair ``first`` = (grid, runs) gives the first density; ADAPT_PASSES pairs of
+    ADAPT_PILOT_PANELS panels on the grid the pair before equidistributes follow (on a film
+    that flattens, the 40-panel zone pair cannot resolve the edge of the zone, and the
+    density it gives is rough), and the last pair's density sets the run's grid."""
+    grid, runs = first
+    try:
+        for _ in range(ADAPT_PASSES):
+            knots, density = _pair_density(grid, runs, depth, target)
+            grid = adapted_grid(knots, density, ADAPT_PILOT_PANELS)
+            est, runs = _pilot_pair(pilot, make_solver, grid, rtol, depth, target)
+            if not est.compared:
+                return None
+        knots, density = _pair_density(grid, runs, depth, target)
+        panels = int(min(MAX_AUTO_PANELS, max(MIN_AUTO_PANELS, 2 * math.ceil(
+            density_panels(knots, density) / 2.0))))
+        return adapted_grid(knots, density, panels), max(1.0, est.profile / target)
+    except Exception:  # noqa: BLE001  a pair that fails: the zone grid's plan stands
+        return None
+
+
+def _pair_density(grid: RadialGrid, runs, depth: float, target: float):
+    comp = companion_grid(grid)
+    errors = node_errors(runs[0], runs[1], r_fine=grid.r, r_coarse=comp.r, zone_depth=depth)
+    return error_density(errors, grid, target)
+
+
 def refined_plan(plan: NumericsPlan, rtol_explicit: bool = False) -> NumericsPlan:
     """The next run after one that missed the target: twice the panels and a quarter of the
     tolerance (unless the user fixed it), so that the run just made is its companion (every
     second node, COMPANION_RTOL_FACTOR times the tolerance) and the error drops by ~4."""
-    panels = 2 * (plan.grid.n_nodes - 1)
-    grid = zone_grid(plan.grid.outer_radius, panels, plan.zone_radius, ZONE_FRACTION)
+    grid = refined_grid(plan.grid)
     rtol = plan.rtol if rtol_explicit else max(MIN_AUTO_RTOL, plan.rtol / COMPANION_RTOL_FACTOR)
     return dc.replace(plan, grid=grid, rtol=rtol, companion=plan.grid,
                       companion_rtol=plan.rtol, predicted_error=None)

@@ -40,7 +40,7 @@ from ..physics.radial_grid import RadialGrid
 __all__ = ["FORMAT_VERSION", "clear_memory", "load_plan", "plan_key", "store_plan"]
 
 #: Layout of the entries; bump when the members or the key text change.
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 _SUBDIR = "plans"
 _MEMBERS = frozenset({"key", "grid", "companion", "numbers", "origin"})
 _LE_F8 = np.dtype("<f8")

@@ -15,11 +15,10 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
-from drainage_model.physics.radial_grid import zone_grid
+from drainage_model.physics.radial_grid import refined_grid
 from drainage_model.scenario.parameters import Scenario
 from drainage_model.solver.error_estimate import ZONE_DEPTH
 from drainage_model.solver.numerics_plan import (
-    ZONE_FRACTION,
     plan_numerics,
     refined_plan,
     rtol_for,
@@ -57,12 +56,20 @@ def runs():
     return out
 
 
-def measured_errors(s, res, r_max, zone_radius):
-    """Max errors of ``res`` (central gap, minimum gap, contact-zone profile) against the
-    reference on 2x and 4x the run's panels (same zone-grid map)."""
-    n = res.stats["radial_nodes"] - 1
-    g2 = zone_grid(r_max, 2 * n, zone_radius, ZONE_FRACTION)
-    g4 = zone_grid(r_max, 4 * n, zone_radius, ZONE_FRACTION)
+def run_grid(plan, res):
+    """The grid the run used: the plan's, refined once per refinement after a miss."""
+    grid = plan.grid
+    for _ in range(res.stats["accuracy_refinements"]):
+        grid = refined_grid(grid)
+    assert grid.n_nodes == res.stats["radial_nodes"]
+    return grid
+
+
+def measured_errors(s, grid):
+    """Max errors of a run on ``grid`` (central gap, minimum gap, contact-zone profile)
+    against the reference on 2x and 4x its panels (the same grid map)."""
+    g2 = refined_grid(grid)
+    g4 = refined_grid(g2)
     t2, H2, _ = _gaps(s, g2, 1e-10)
     t4, H4, _ = _gaps(s, g4, 1e-10)
     assert np.array_equal(t2, t4)
@@ -85,11 +92,10 @@ def test_estimate_is_honest_and_the_accuracy_is_met(runs, acc):
     assert est.met and est.profile <= acc
     # the reference needs the run's own grid map: rebuild it from the plan
     plan = plan_numerics(s, DrainageSolver)
-    assert plan.grid.n_nodes == res.stats["radial_nodes"] or res.stats["accuracy_refinements"]
-    ref, t_ref = measured_errors(s, res, s.outer_radius, plan.zone_radius)
+    grid = run_grid(plan, res)
+    ref, t_ref = measured_errors(s, grid)
     # the run's nodal gaps at the same times
-    _, H, _ = _gaps(s, zone_grid(s.outer_radius, res.stats["radial_nodes"] - 1,
-                                 plan.zone_radius, ZONE_FRACTION), res.stats["rtol"])
+    _, H, _ = _gaps(s, grid, res.stats["rtol"])
     zone = ref <= ref.min(axis=1, keepdims=True) + ZONE_DEPTH
     err = np.abs(H - ref)
     measured_profile = float(np.max(np.where(zone, err, 0.0)))
