@@ -10,7 +10,7 @@ per metre) equidistributes the error (de Boor 1973; Huang & Russell, *Adaptive M
 Methods*, 2011, ch. 2) and its integral is the panel count the target needs. On a film that
 flattens, the error sits on the edge of the contact zone, which travels outward over the run;
 the largest error over the times makes one fixed grid fine along the whole path. The
-density is floored by half the pilot grid's density (the film outside the zone and the
+density is floored by the pilot grid's own density (the film outside the zone and the
 pressure's far field, whose resistance sets the pressure level, stay as resolved as in the
 pilot) and smoothed over a few pilot cells, so that the map is smooth (the Richardson
 estimate of the run assumes a smooth map).
@@ -25,7 +25,7 @@ from ..physics.radial_grid import RadialGrid, density_grid
 __all__ = ["SMOOTHING_PASSES", "adapted_grid", "density_panels", "error_density"]
 
 #: The density's floor: this share of the pilot grid's own density.
-FLOOR_SHARE = 0.5
+FLOOR_SHARE = 1.0
 #: Smoothing passes of the [1, 2, 1] / 4 filter over the pilot's shared nodes.
 SMOOTHING_PASSES = 2
 

@@ -10,9 +10,19 @@ own balance of space and time. The pilot also gives the largest radius of the co
 over the run, the region that a :func:`~drainage_model.physics.radial_grid.zone_grid` keeps
 uniform.
 
+Where the zone grid would need more than ADAPT_ABOVE panels, the error is usually not spread
+over the zone: on a film that flattens under a stiff spring it sits on the edge of the zone,
+which travels outward. There ADAPT_PASSES more pilot pairs of ~ADAPT_PILOT_PANELS panels run,
+each on the grid that equidistributes the per-node error of the pair before
+(:mod:`.grid_adaptation`), and the run takes the last pair's equidistributing grid when it
+needs fewer nodes than the zone grid (its panels: the larger of the equidistribution's count
+and the last pair's own map scaled by sqrt(f)). A first pilot pair that fails (a film that
+closes where 40 coarse panels cannot follow it) is repeated on twice the panels.
+
 The companion of the error estimate is the nested grid of every second node at four times the
 tolerance; a run that misses the target is repeated with twice the panels at a quarter of the
-tolerance, so that it and the run before form the next pair (:func:`refined_plan`).
+tolerance on the same map (:func:`~drainage_model.physics.radial_grid.refined_grid`), so that
+it and the run before form the next pair (:func:`refined_plan`).
 
 Explicit ``numerics.radial_nodes`` / ``numerics.rtol`` override the choice (the grid is then
 the classic :func:`default_grid`, and an automatic rtol comes from :func:`rtol_for`). The plan
@@ -250,8 +260,8 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
     pilot_deformation = None
     pilot_steps = pilot_lu_share = None
     try:
-        g0 = zone_grid(r_max, PILOT_PANELS, zone0, ZONE_FRACTION)
-        est, runs = _pilot_pair(pilot, make_solver, g0, pilot_rtol, depth, nm.accuracy)
+        g0, est, runs = _first_pair(pilot, make_solver, zone_grid(
+            r_max, PILOT_PANELS, zone0, ZONE_FRACTION), pilot_rtol, depth, nm.accuracy)
         error = est.profile if est.compared else None  # nothing compared: plan blind
         zone = max(_zone_radius(runs[0], g0.r, depth), 0.5 * zone0)
         deformation = runs[0].central_deformation
@@ -266,8 +276,9 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
     if error is None:
         panels, rtol, predicted = 200, rtol_for(scenario), None
     else:
-        panels = nodes_for(error, PILOT_PANELS, target, lo=MIN_AUTO_PANELS, hi=MAX_AUTO_PANELS)
-        factor = (panels / PILOT_PANELS) ** 2  # both error terms shrink by this factor
+        n0 = g0.n_nodes - 1
+        panels = nodes_for(error, n0, target, lo=MIN_AUTO_PANELS, hi=MAX_AUTO_PANELS)
+        factor = (panels / n0) ** 2  # both error terms shrink by this factor
         rtol = nm.rtol if nm.rtol is not None else float(
             min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, pilot_rtol / factor)))
         predicted = error / factor
@@ -314,6 +325,18 @@ def _pilot_pair(pilot, make_solver, grid: RadialGrid, rtol: float, depth: float,
     return est, runs
 
 
+def _first_pair(pilot, make_solver, grid: RadialGrid, rtol: float, depth: float,
+                accuracy: float):
+    """``(grid, estimate, runs)`` of the first pilot pair: on ``grid``, or where that fails
+    (a film that closes where the coarse grid cannot follow it, as in a fast bounce) on the
+    refined grid of the same map."""
+    try:
+        return (grid, *_pilot_pair(pilot, make_solver, grid, rtol, depth, accuracy))
+    except Exception:  # noqa: BLE001  (the refined pair's failure goes to the caller)
+        grid = refined_grid(grid)
+        return (grid, *_pilot_pair(pilot, make_solver, grid, rtol, depth, accuracy))
+
+
 def _adapted_plan(pilot, make_solver, first, rtol: float, depth: float,
                   target: float) -> tuple[RadialGrid, float] | None:
     """``(grid, factor)``: the grid that equidistributes the pilot pairs' per-node error at
@@ -325,15 +348,23 @@ def _adapted_plan(pilot, make_solver, first, rtol: float, depth: float,
     that flattens, the 40-panel zone pair cannot resolve the edge of the zone, and the
     density it gives is rough), and the last pair's density sets the run's grid."""
     grid, runs = first
+    own = 1.0 / np.gradient(grid.r)  # the first pair's density: no pilot grid is coarser
     try:
         for _ in range(ADAPT_PASSES):
             knots, density = _pair_density(grid, runs, depth, target)
-            grid = adapted_grid(knots, density, ADAPT_PILOT_PANELS)
+            scale = ADAPT_PILOT_PANELS / density_panels(knots, density)
+            pilot_density = np.maximum(scale * density, np.interp(knots, first[0].r, own))
+            panels = 2 * math.ceil(density_panels(knots, pilot_density) / 2.0)
+            grid = adapted_grid(knots, pilot_density, panels)
             est, runs = _pilot_pair(pilot, make_solver, grid, rtol, depth, target)
             if not est.compared:
                 return None
         knots, density = _pair_density(grid, runs, depth, target)
-        panels = int(min(MAX_AUTO_PANELS, max(MIN_AUTO_PANELS, 2 * math.ceil(
+        # the equidistribution's count assumes the error is local; the count of the last
+        # pair's own map scaled as a whole (the zone grid's rule) does not: the larger
+        own_map = nodes_for(est.profile, grid.n_nodes - 1, target, lo=MIN_AUTO_PANELS,
+                            hi=MAX_AUTO_PANELS)
+        panels = int(min(MAX_AUTO_PANELS, max(own_map, 2 * math.ceil(
             density_panels(knots, density) / 2.0))))
         return adapted_grid(knots, density, panels), max(1.0, est.profile / target)
     except Exception:  # noqa: BLE001  a pair that fails: the zone grid's plan stands

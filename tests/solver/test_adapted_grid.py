@@ -94,7 +94,7 @@ def test_stiff_spring_plan_uses_fewer_nodes_and_meets_the_accuracy():
                                      depth, target)
     assert adapted is not None
     grid, factor = adapted
-    assert grid.n_nodes - 1 <= 0.7 * zone_panels  # measured: 138 against 412
+    assert grid.n_nodes - 1 <= 0.7 * zone_panels  # measured: 204 against 412
     # a map as smooth as the zone grid's (whose spacing grows fastest where it leaves the
     # zone) at the same panel count
     zone = zone_grid(s.outer_radius, grid.n_nodes - 1, 1.05 * zone0, plan_mod.ZONE_FRACTION)
@@ -113,4 +113,4 @@ def test_stiff_spring_plan_uses_fewer_nodes_and_meets_the_accuracy():
                                    r_coarse=grid.r, atol=0.0, accuracy=s.numerics.accuracy,
                                    zone_depth=depth)
     measured = 4.0 * fine_est.profile  # the coarser run's error: 4 x the finer one's
-    assert measured <= s.numerics.accuracy  # measured: 0.22 nm
+    assert measured <= s.numerics.accuracy  # measured: 0.14 nm
