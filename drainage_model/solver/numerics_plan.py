@@ -10,9 +10,19 @@ own balance of space and time. The pilot also gives the largest radius of the co
 over the run, the region that a :func:`~drainage_model.physics.radial_grid.zone_grid` keeps
 uniform.
 
+Where the zone grid would need more than ADAPT_ABOVE panels, the error is usually not spread
+over the zone: on a film that flattens under a stiff spring it sits on the edge of the zone,
+which travels outward. There ADAPT_PASSES more pilot pairs of ~ADAPT_PILOT_PANELS panels run,
+each on the grid that equidistributes the per-node error of the pair before
+(:mod:`.grid_adaptation`), and the run takes the last pair's equidistributing grid when it
+needs fewer nodes than the zone grid (its panels: the larger of the equidistribution's count
+and the last pair's own map scaled by sqrt(f)). A first pilot pair that fails (a film that
+closes where 40 coarse panels cannot follow it) is repeated on twice the panels.
+
 The companion of the error estimate is the nested grid of every second node at four times the
 tolerance; a run that misses the target is repeated with twice the panels at a quarter of the
-tolerance, so that it and the run before form the next pair (:func:`refined_plan`).
+tolerance on the same map (:func:`~drainage_model.physics.radial_grid.refined_grid`), so that
+it and the run before form the next pair (:func:`refined_plan`).
 
 Explicit ``numerics.radial_nodes`` / ``numerics.rtol`` override the choice (the grid is then
 the classic :func:`default_grid`, and an automatic rtol comes from :func:`rtol_for`). The plan
@@ -30,13 +40,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics.radial_grid import RadialGrid, stretched_grid, zone_grid
+from ..physics.radial_grid import RadialGrid, refined_grid, stretched_grid, zone_grid
 from .error_estimate import (
     COMPANION_RTOL_FACTOR,
     STEP_SAMPLES,
+    node_errors,
     nodes_for,
     richardson_estimate,
 )
+from .grid_adaptation import adapted_grid, density_panels, error_density
 from .protocol_run import run_protocol
 
 __all__ = ["NumericsPlan", "companion_grid", "default_grid", "explicit_plan", "plan_numerics",
@@ -74,6 +86,12 @@ SURFACE_FORCE_RESOLUTION = 8.0
 #: rtol h, its 4 rtol companion's error smaller; measured / estimate 1.57 and 1.55 in 2 of 20
 #: random scenes, 0.85 and 1.07 with the cap).
 MIN_STEPS_PER_RUN = 64
+#: Adapted pilot pairs (:func:`_adapted_plan`): their panels, how many run one after the
+#: other (each on the grid the pair before it equidistributes), and the zone pilot's panel
+#: count above which they run (below it the zone grid is already cheap).
+ADAPT_PILOT_PANELS = 80
+ADAPT_PASSES = 2
+ADAPT_ABOVE = 400
 
 
 @dataclass(frozen=True, eq=False)
@@ -153,12 +171,23 @@ def _pilot_scenario(scenario):
 
 
 def _zone_radius(result, r: np.ndarray, depth: float) -> float:
-    """Largest radius of the contact zone (h <= min h + depth) over the run's times."""
+    """Largest radius of the contact zone (h <= min h + depth) over the run's times: where h
+    crosses min h + depth beyond the zone's last node, interpolated linearly (the pilot's
+    nodes are far apart where its grid widens)."""
     gaps = result.extra["gaps"]
     if gaps.size == 0:
         return 0.0
-    zone = gaps <= gaps.min(axis=1, keepdims=True) + depth
-    return float(np.max(np.where(zone, r[None, :], 0.0)))
+    level = gaps.min(axis=1, keepdims=True) + depth
+    zone = gaps <= level
+    last = np.max(np.where(zone, np.arange(r.size)[None, :], 0), axis=1)  # per time
+    edge = r[last]
+    inner = last < r.size - 1
+    k = last[inner]
+    rows = np.nonzero(inner)[0]
+    h0, h1 = gaps[rows, k], gaps[rows, k + 1]
+    frac = np.clip((level[rows, 0] - h0) / np.where(h1 > h0, h1 - h0, np.inf), 0.0, 1.0)
+    edge[inner] = r[k] + frac * (r[k + 1] - r[k])
+    return float(np.max(edge))
 
 
 def _surface_force_panels(scenario, pilot, zone: float) -> int:
@@ -233,21 +262,10 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
     pilot_deformation = None
     pilot_steps = pilot_lu_share = None
     try:
-        pair = ((PILOT_PANELS, pilot_rtol),
-                (PILOT_PANELS // 2, COMPANION_RTOL_FACTOR * pilot_rtol))
-        grids, runs = [], []
-        for panels, rtol in pair:  # the second run sampled at the first one's steps
-            g = zone_grid(r_max, panels, zone0, ZONE_FRACTION)
-            sol = make_solver(pilot, grid=g, rtol=rtol)
-            samples = runs[0].extra["gap_times"] if runs else None
-            runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True,
-                                     sample_times=samples,
-                                     sample_steps=0 if runs else STEP_SAMPLES))
-            grids.append(g)
-        est = richardson_estimate(runs[0], runs[1], r_fine=grids[0].r, r_coarse=grids[1].r,
-                                  atol=0.0, accuracy=nm.accuracy, zone_depth=depth)
+        g0, est, runs = _first_pair(pilot, make_solver, zone_grid(
+            r_max, PILOT_PANELS, zone0, ZONE_FRACTION), pilot_rtol, depth, nm.accuracy)
         error = est.profile if est.compared else None  # nothing compared: plan blind
-        zone = max(_zone_radius(runs[0], grids[0].r, depth), 0.5 * zone0)
+        zone = max(_zone_radius(runs[0], g0.r, depth), 0.5 * zone0)
         deformation = runs[0].central_deformation
         pilot_steps = int(runs[0].stats.get("steps", 0)) or None
         if pilot_steps:
@@ -260,15 +278,22 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
     if error is None:
         panels, rtol, predicted = 200, rtol_for(scenario), None
     else:
-        panels = nodes_for(error, PILOT_PANELS, target, lo=MIN_AUTO_PANELS, hi=MAX_AUTO_PANELS)
-        factor = (panels / PILOT_PANELS) ** 2  # both error terms shrink by this factor
+        n0 = g0.n_nodes - 1
+        panels = nodes_for(error, n0, target, lo=MIN_AUTO_PANELS, hi=MAX_AUTO_PANELS)
+        factor = (panels / n0) ** 2  # both error terms shrink by this factor
         rtol = nm.rtol if nm.rtol is not None else float(
             min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, pilot_rtol / factor)))
         predicted = error / factor
-    if error is not None and getattr(scenario, "surface_forces", None) is not None \
-            and scenario.surface_forces.active:
+    if error is not None and _surface_forces_on(scenario):
         panels = max(panels, _surface_force_panels(scenario, runs[0], zone))
     grid = zone_grid(r_max, panels, zone, ZONE_FRACTION)
+    if error is not None and panels > ADAPT_ABOVE and not _surface_forces_on(scenario):
+        adapted = _adapted_plan(pilot, make_solver, (g0, runs), pilot_rtol, depth, target)
+        if adapted is not None and adapted[0].n_nodes < grid.n_nodes:
+            grid, factor = adapted
+            rtol = nm.rtol if nm.rtol is not None else float(
+                min(MAX_AUTO_RTOL, max(MIN_AUTO_RTOL, pilot_rtol / factor)))
+            predicted = target
     return NumericsPlan(grid=grid, rtol=rtol, companion=companion_grid(grid),
                         companion_rtol=min(0.1, COMPANION_RTOL_FACTOR * rtol),
                         origin="accuracy", zone_radius=zone, predicted_error=predicted,
@@ -279,12 +304,86 @@ def _pilot_plan(scenario, make_solver, wall0: float) -> NumericsPlan:
                         pilot_rtol=pilot_rtol if pilot_steps else None)
 
 
+def _surface_forces_on(scenario) -> bool:
+    sf = getattr(scenario, "surface_forces", None)
+    return sf is not None and sf.active
+
+
+def _pilot_pair(pilot, make_solver, grid: RadialGrid, rtol: float, depth: float,
+                accuracy: float):
+    """A pilot run on ``grid`` at ``rtol`` and its companion (every second node,
+    COMPANION_RTOL_FACTOR times the tolerance, sampled at the first run's steps): the
+    Richardson estimate and the two results (with their gaps)."""
+    comp = companion_grid(grid)
+    runs = []
+    for g, tol in ((grid, rtol), (comp, COMPANION_RTOL_FACTOR * rtol)):
+        sol = make_solver(pilot, grid=g, rtol=tol)
+        samples = runs[0].extra["gap_times"] if runs else None
+        runs.append(run_protocol(pilot, sol, wall0=0.0, setup_time=0.0, keep_gaps=True,
+                                 sample_times=samples,
+                                 sample_steps=0 if runs else STEP_SAMPLES))
+    est = richardson_estimate(runs[0], runs[1], r_fine=grid.r, r_coarse=comp.r, atol=0.0,
+                              accuracy=accuracy, zone_depth=depth)
+    return est, runs
+
+
+def _first_pair(pilot, make_solver, grid: RadialGrid, rtol: float, depth: float,
+                accuracy: float):
+    """``(grid, estimate, runs)`` of the first pilot pair: on ``grid``, or where that fails
+    (a film that closes where the coarse grid cannot follow it, as in a fast bounce) on the
+    refined grid of the same map."""
+    try:
+        return (grid, *_pilot_pair(pilot, make_solver, grid, rtol, depth, accuracy))
+    except Exception:  # noqa: BLE001  (the refined pair's failure goes to the caller)
+        grid = refined_grid(grid)
+        return (grid, *_pilot_pair(pilot, make_solver, grid, rtol, depth, accuracy))
+
+
+def _adapted_plan(pilot, make_solver, first, rtol: float, depth: float,
+                  target: float) -> tuple[RadialGrid, float] | None:
+    """``(grid, factor)``: the grid that equidistributes the pilot pairs' per-node error at
+    ``target`` (:mod:`.grid_adaptation`) and the factor by which the last pair's error must
+    drop (the tolerance drops by it too, as for the zone grid), or None if a pair fails.
+
+    The zone pair ``first`` = (grid, runs) gives the first density; ADAPT_PASSES pairs of
+    ADAPT_PILOT_PANELS panels on the grid the pair before equidistributes follow (on a film
+    that flattens, the 40-panel zone pair cannot resolve the edge of the zone, and the
+    density it gives is rough), and the last pair's density sets the run's grid."""
+    grid, runs = first
+    own = 1.0 / np.gradient(grid.r)  # the first pair's density: no pilot grid is coarser
+    try:
+        for _ in range(ADAPT_PASSES):
+            knots, density = _pair_density(grid, runs, depth, target)
+            scale = ADAPT_PILOT_PANELS / density_panels(knots, density)
+            pilot_density = np.maximum(scale * density, np.interp(knots, first[0].r, own))
+            panels = 2 * math.ceil(density_panels(knots, pilot_density) / 2.0)
+            grid = adapted_grid(knots, pilot_density, panels)
+            est, runs = _pilot_pair(pilot, make_solver, grid, rtol, depth, target)
+            if not est.compared:
+                return None
+        knots, density = _pair_density(grid, runs, depth, target)
+        # the equidistribution's count assumes the error is local; the count of the last
+        # pair's own map scaled as a whole (the zone grid's rule) does not: the larger
+        own_map = nodes_for(est.profile, grid.n_nodes - 1, target, lo=MIN_AUTO_PANELS,
+                            hi=MAX_AUTO_PANELS)
+        panels = int(min(MAX_AUTO_PANELS, max(own_map, 2 * math.ceil(
+            density_panels(knots, density) / 2.0))))
+        return adapted_grid(knots, density, panels), max(1.0, est.profile / target)
+    except Exception:  # noqa: BLE001  a pair that fails: the zone grid's plan stands
+        return None
+
+
+def _pair_density(grid: RadialGrid, runs, depth: float, target: float):
+    comp = companion_grid(grid)
+    errors = node_errors(runs[0], runs[1], r_fine=grid.r, r_coarse=comp.r, zone_depth=depth)
+    return error_density(errors, grid, target)
+
+
 def refined_plan(plan: NumericsPlan, rtol_explicit: bool = False) -> NumericsPlan:
     """The next run after one that missed the target: twice the panels and a quarter of the
     tolerance (unless the user fixed it), so that the run just made is its companion (every
     second node, COMPANION_RTOL_FACTOR times the tolerance) and the error drops by ~4."""
-    panels = 2 * (plan.grid.n_nodes - 1)
-    grid = zone_grid(plan.grid.outer_radius, panels, plan.zone_radius, ZONE_FRACTION)
+    grid = refined_grid(plan.grid)
     rtol = plan.rtol if rtol_explicit else max(MIN_AUTO_RTOL, plan.rtol / COMPANION_RTOL_FACTOR)
     return dc.replace(plan, grid=grid, rtol=rtol, companion=plan.grid,
                       companion_rtol=plan.rtol, predicted_error=None)
