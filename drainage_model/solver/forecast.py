@@ -12,8 +12,11 @@ the tolerance tightens, as ``(rtol_pilot / rtol)^STEP_EXPONENT``.
 Measured (OPENBLAS_NUM_THREADS=1, shared 2-core machine, Fig. 4b at rtol 1e-5, 124 steps,
 0.33 LU per step): 1.4 ms per step at 41 nodes, 2.2 at 201, 8.3 at 401, 51 at 801 nodes;
 an LU of 512 nodes 20 ms, so an LU event at 801 nodes 150 ms = 2.0 LUs. Memory: the solver
-holds ``DENSE_MATRICES`` dense N x N float64 matrices (the elastic operator, the Newton matrix
-and its factors, the companion's; 608 MB measured at 2945 nodes, 488 MB at 2593 nodes).
+holds ``DENSE_MATRICES`` dense N x N float64 matrices at its peak (the cached elastic operator,
+the model's copy, the gap map, the Newton matrix factorised in place, and the dense Jacobian
+up to ~1000 nodes; the fine run's are freed before the companion's are built): 304 MB
+measured at 2593 nodes on a fixed grid, of which ~55 MB is the interpreter and libraries
+(``benchmarks/bench_step_cost.py --memory-nodes 2593``), i.e. 4.6 matrices of 54 MB.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ LU_EVENT_FACTOR = 2.0
 #: variable-order BDF steps scale as rtol^(1/(q+1)), q ~ 2-5).
 STEP_EXPONENT = 0.3
 #: Dense N x N float64 matrices held at the peak of a run (see the module doc).
-DENSE_MATRICES = 9
+DENSE_MATRICES = 5
 #: Nodes of the LU timed by :func:`lu_seconds`.
 CALIBRATION_NODES = 300
 #: Bytes per row and column of the in-memory time series, and per node of the states kept
