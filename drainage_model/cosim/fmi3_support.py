@@ -255,24 +255,14 @@ class GuardedSlave3(GuardedValuesMixin, SlaveStateMixin, Fmi3Slave):
     # -- FMI callbacks ------------------------------------------------------------------------
 
     def setup_experiment(self, start_time: float) -> None:
-        def run():
-            if not math.isfinite(float(start_time)):
-                raise ValueError(f"start time {start_time!r} is not finite")
-            self.start_time = float(start_time)
-            self.time = self.start_time
-        self._guard("fmi3EnterInitializationMode (start time)", run)
+        self._guard("fmi3EnterInitializationMode (start time)",
+                    lambda: self._start_at(start_time))
 
     def enter_initialization_mode(self, *args: Any) -> None:
         return None
 
     def exit_initialization_mode(self) -> None:
-        def run():
-            if self.failure is not None:
-                raise RuntimeError(f"instance already failed: {self.failure.splitlines()[0]}")
-            self.time = self.start_time
-            self._initialize()
-            self.initialized = True
-        if not self._guard("fmi3ExitInitializationMode", run):
+        if not self._guard("fmi3ExitInitializationMode", self._finish_initialization):
             self._raise_fatal(self.failure)
 
     def do_step(self, current_time: float, step_size: float) -> Fmi3StepResult:

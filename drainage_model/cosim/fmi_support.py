@@ -214,24 +214,13 @@ class GuardedSlave(SlaveStateMixin, SlaveInterfaceMixin, Fmi2Slave):
 
     def setup_experiment(self, start_time: float, stop_time: float | None = None,
                          tolerance: float | None = None) -> bool:
-        def run():
-            if not math.isfinite(float(start_time)):
-                raise ValueError(f"start time {start_time!r} is not finite")
-            self.start_time = float(start_time)
-            self.time = self.start_time
-        return self._guard("fmi2SetupExperiment", run)
+        return self._guard("fmi2SetupExperiment", lambda: self._start_at(start_time))
 
     def enter_initialization_mode(self) -> bool:
         return True
 
     def exit_initialization_mode(self) -> bool:
-        def run():
-            if self.failure is not None:
-                raise RuntimeError(f"instance already failed: {self.failure.splitlines()[0]}")
-            self.time = self.start_time
-            self._initialize()
-            self.initialized = True
-        if not self._guard("fmi2ExitInitializationMode", run):
+        if not self._guard("fmi2ExitInitializationMode", self._finish_initialization):
             # pythonfmu ignores a False here: the error must be raised to reach the master
             self._raise_fatal(self.failure, log=False)
         return True

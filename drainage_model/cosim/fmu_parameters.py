@@ -257,6 +257,22 @@ class GuardedValuesMixin:
         method = weakref.WeakMethod(getter)
         return lambda: method()()
 
+    def _start_at(self, start_time: float) -> None:
+        """The body of setting up the experiment: its (finite) start time."""
+        if not math.isfinite(float(start_time)):
+            raise ValueError(f"start time {start_time!r} is not finite")
+        self.start_time = float(start_time)
+        self.time = self.start_time
+
+    def _finish_initialization(self) -> None:
+        """The body of leaving initialisation mode: the adapter's ``_initialize`` at the
+        start time, refused for an instance that already failed."""
+        if self.failure is not None:
+            raise RuntimeError(f"instance already failed: {self.failure.splitlines()[0]}")
+        self.time = self.start_time
+        self._initialize()
+        self.initialized = True
+
     def _guard(self, what: str, func: Callable[[], Any]) -> bool:
         """Run an FMI callback's body; an exception becomes the adapter's ``fail`` (logged with
         its traceback, the instance failed) and ``False``, never an escape into the host."""

@@ -95,8 +95,7 @@ class DrainageModel:
             grid, Mobility(fl.viscosity, fl.shifted_plane, fl.slip_length, fl.slip_walls),
             g.sphere_radius)
         #: Reynolds central pressure per unit approach speed at the start, 3 eta R/(h0 + hs)^2
-        self.pressure_per_velocity = 3.0 * fl.viscosity * g.sphere_radius / (self.h0
-                                                                             + self.hs)**2
+        self.pressure_per_velocity = 3.0 * fl.viscosity * g.sphere_radius / (self.h0 + self.hs)**2
         self.algebraic = (scenario.coating.model == "rigid" and not self.free
                           and self.inv_k == 0.0)
         self.initial_velocity = float(getattr(ap, "initial_velocity", 0.0) or 0.0)
@@ -432,13 +431,11 @@ class DrainageModel:
         C p << rtol h; the q_k of a viscoelastic layer on the pressure's scale; a free
         sphere's velocity error too (its position error is in the gap's)."""
         h_scale, p_scale = scales.h, scales.p
-        if self.layer is not None:
-            return self._layer_error_norm(e, scales, Ce)
         if Ce is None:
-            Ce = self.C_full @ e
+            Ce = self.C_full @ e if self.layer is None else self.layer.gap_map(e)
         # ndarray methods, not np.max/np.abs wrappers, and a work array for |C e|/scale: this
         # runs ~10 times per step (max |e| = max(max e, -min e), with no |e| array)
-        if self.surface is None and not self.free:
+        if self.layer is None and self.surface is None and not self.free:
             w = self._norm_work
             if w is None or w.shape != Ce.shape:
                 w = self._norm_work = np.empty_like(Ce)
@@ -451,19 +448,8 @@ class DrainageModel:
         # tolerance on sigma would leave p (the drag) unresolved
         e_p = e[:n] if self.surface is None else e[:n] - scales.dpi * Ce[:n]
         norm = max(float((np.abs(Ce) / h_scale).max()), float(np.abs(e_p).max()) / p_scale)
-        if self.free:
-            norm = max(norm, abs(float(e[n + 1])) / scales.u)
-        return norm
-
-    def _layer_error_norm(self, e: np.ndarray, scales: ErrorScales,
-                          Ce: np.ndarray | None) -> float:
-        if Ce is None:
-            Ce = self.layer.gap_map(e)
-        n = self.n
-        p_scale = scales.p
-        e_p = e[:n] if self.surface is None else e[:n] - scales.dpi * Ce[:n]
-        norm = max(float((np.abs(Ce) / scales.h).max()), float(np.abs(e_p).max()) / p_scale,
-                   float(np.abs(e[self.n_y:]).max()) / p_scale)
+        if self.layer is not None:
+            norm = max(norm, float(np.abs(e[self.n_y:]).max()) / p_scale)
         if self.free:
             norm = max(norm, abs(float(e[n + 1])) / scales.u)
         return norm
